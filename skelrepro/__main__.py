@@ -1,0 +1,54 @@
+"""Command line: ``python -m skelrepro {data check|data synth|train} ...``."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .data.io import DataError
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m skelrepro")
+    sub = parser.add_subparsers(dest="command", required=True)
+    data = sub.add_parser("data", help="inspect or generate data folders")
+    dsub = data.add_subparsers(dest="data_command", required=True)
+    check = dsub.add_parser("check", help="verify a data folder and report what is evaluable")
+    check.add_argument("path")
+    synth = dsub.add_parser("synth", help="write the synthetic dataset (both layouts)")
+    synth.add_argument("path")
+    synth.add_argument("--seed", type=int, default=0)
+    train = sub.add_parser("train", help="train every SkelNet run a profile's tables need")
+    train.add_argument("--profile", default="cpu")
+    train.add_argument("--data", required=True)
+    train.add_argument("--jobs", type=int, default=2)
+    train.add_argument("--device", default="cpu")
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "data" and args.data_command == "check":
+            from .data.check import check_folder, format_report
+            reports = check_folder(args.path)
+            print(format_report(reports))
+            return 1 if any(r.errors for r in reports) else 0
+        if args.command == "data" and args.data_command == "synth":
+            from .data.synthetic import write_synthetic
+            print(write_synthetic(args.path, seed=args.seed))
+            return 0
+        if args.command == "train":
+            from .data.manifest import data_id
+            from .experiments import available, skelnet_runs
+            from .profiles import get_profile
+            from .train import train_runs
+            profile = get_profile(args.profile)
+            runs = skelnet_runs(available(args.data), profile.seeds)
+            print(f"{len(runs)} runs, {profile.iterations} iterations, {args.jobs} jobs", flush=True)
+            train_runs(runs, args.data, data_id(args.data), profile.iterations,
+                       profile.snapshots, device=args.device, jobs=args.jobs)
+            return 0
+    except DataError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

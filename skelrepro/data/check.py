@@ -1,0 +1,130 @@
+"""``python -m skelrepro data check PATH``: is this data folder usable, and for what?
+
+Every expected file is read and validated (and checked against MANIFEST.tsv when there is
+one). Missing files are reported with what they make non-evaluable, and are not an error:
+real copies are often incomplete. A corrupt file or a wrong path is an error.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .io import DataError, find_motion_file, read_motion_file
+from .manifest import read_manifest, verify_file
+from .specs import DATASETS, DatasetSpec, SeqId
+
+
+@dataclass
+class ActionStatus:
+    action: str
+    test_ok: bool
+    n_train: int
+    n_train_expected: int
+    missing: list[str] = field(default_factory=list)
+
+    @property
+    def evaluable(self) -> bool:
+        """The exact test protocol can run (every test file is present and valid)."""
+        return self.test_ok
+
+    @property
+    def trainable(self) -> bool:
+        return self.n_train > 0
+
+
+@dataclass
+class DatasetReport:
+    spec: DatasetSpec
+    folder: Path | None
+    actions: list[ActionStatus] = field(default_factory=list)
+    errors: list[str] = field(default_factory=list)
+
+    @property
+    def evaluable(self) -> list[str]:
+        return [a.action for a in self.actions if a.evaluable]
+
+
+def _status(spec: DatasetSpec, folder: Path, seq: SeqId, manifest: dict, root: Path):
+    """'ok', 'missing' or an error message for one expected sequence file."""
+    stem = spec.stem(folder, seq)
+    path = find_motion_file(stem)
+    if path is None:
+        return "missing", str(stem.relative_to(folder))
+    try:
+        read_motion_file(path, spec.n_cols)
+    except DataError as exc:
+        return str(exc), path.name
+    rel = str(path.relative_to(root)).removesuffix(".gz")
+    row = manifest.get(rel)
+    if row is not None:
+        problem = verify_file(path, row)
+        if problem:
+            return f"{path}: {problem}", str(stem.relative_to(folder))
+    return "ok", str(stem.relative_to(folder))
+
+
+def check_dataset(spec: DatasetSpec, root: str | Path) -> DatasetReport:
+    root = Path(root)
+    try:
+        folder = spec.locate(root)
+    except DataError as exc:
+        return DatasetReport(spec, None, errors=[str(exc)])
+    manifest = read_manifest(root)
+    report = DatasetReport(spec, folder)
+    for action in spec.actions:
+        train = [_status(spec, folder, s, manifest, root) for s in spec.train_ids(action)]
+        test = [_status(spec, folder, s, manifest, root) for s in spec.test_ids(action)]
+        for status, _ in train + test:
+            if status not in ("ok", "missing"):
+                report.errors.append(status)
+        missing = [name for status, name in train + test if status == "missing"]
+        report.actions.append(ActionStatus(
+            action,
+            test_ok=all(s == "ok" for s, _ in test),
+            n_train=sum(s == "ok" for s, _ in train),
+            n_train_expected=len(train),
+            missing=missing,
+        ))
+    return report
+
+
+def check_folder(root: str | Path) -> list[DatasetReport]:
+    """Reports for every dataset layout found under ``root``; DataError if none is."""
+    root = Path(root)
+    if not root.exists():
+        raise DataError(f"{root}: data folder not found")
+    reports = [check_dataset(spec, root) for spec in DATASETS.values()]
+    found = [r for r in reports if r.folder is not None]
+    if not found:
+        raise DataError("; ".join(e for r in reports for e in r.errors))
+    return found
+
+
+def evaluable_actions(spec: DatasetSpec, root: str | Path) -> list[str]:
+    """Actions whose test files are all present (cheap: existence only, no parsing)."""
+    folder = spec.locate(root)
+    return [a for a in spec.actions
+            if all(find_motion_file(spec.stem(folder, s)) for s in spec.test_ids(a))]
+
+
+def _short(names: list[str], limit: int = 4) -> str:
+    return ", ".join(names) if len(names) <= limit else f"{', '.join(names[:limit])} and {len(names) - limit} more"
+
+
+def format_report(reports: list[DatasetReport]) -> str:
+    lines = []
+    for r in reports:
+        lines.append(f"{r.spec.title}: {r.folder}")
+        for a in r.actions:
+            if a.n_train == 0 and not a.test_ok and len(a.missing) == a.n_train_expected + len(r.spec.test_ids(a.action)):
+                lines.append(f"  {a.action:<18} absent (no file of this action)")
+                continue
+            verdict = "evaluable" if a.evaluable else "NOT evaluable (test file missing)"
+            train = f"train {a.n_train}/{a.n_train_expected}"
+            note = " (pooled model only)" if a.evaluable and not a.trainable else ""
+            miss = f"  missing: {_short(a.missing)}" if a.missing else ""
+            lines.append(f"  {a.action:<18} {verdict:<34} {train}{note}{miss}")
+        lines.append(f"  -> {len(r.evaluable)}/{len(r.actions)} actions evaluable under the exact protocol")
+        for e in r.errors:
+            lines.append(f"  ERROR {e}")
+    return "\n".join(lines)

@@ -1,0 +1,139 @@
+"""Sequences at 25 fps, normalization statistics and the used dims of one dataset.
+
+Statistics follow Martinez et al. exactly (PROTOCOL §1): mean and population std over the
+concatenated *full-rate* training files of the actions the statistics are taken over;
+dims with std < 1e-4 are dropped (their std set to 1).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from .io import DataError, find_motion_file, read_motion_file
+from .specs import DatasetSpec, SeqId
+
+StatsMode = Literal["per_action", "pooled"]
+STD_EPS = 1e-4
+
+
+@dataclass
+class MotionData:
+    """Train and test sequences of some actions, with the statistics to normalize them.
+
+    ``train`` and ``test`` map a sequence id to its raw 25 fps frames (frames, n_cols).
+    ``missing`` lists training files that were absent (the model trains on the rest).
+    """
+
+    spec: DatasetSpec
+    folder: Path
+    actions: tuple[str, ...]
+    stats_mode: StatsMode
+    train: dict[SeqId, np.ndarray]
+    test: dict[SeqId, np.ndarray]
+    mean: np.ndarray
+    std: np.ndarray
+    used: np.ndarray
+    missing: list[Path] = field(default_factory=list)
+
+    @property
+    def dim(self) -> int:
+        return len(self.used)
+
+    def normalize(self, x: np.ndarray) -> np.ndarray:
+        """Raw (..., n_cols) -> normalized used dims (..., dim)."""
+        return ((x - self.mean) / self.std)[..., self.used]
+
+    def unnormalize(self, xn: np.ndarray) -> np.ndarray:
+        """Normalized used dims (..., dim) -> raw (..., n_cols); dropped dims become the mean."""
+        full = np.zeros(xn.shape[:-1] + (self.spec.n_cols,), dtype=np.float64)
+        full[..., self.used] = xn
+        return full * self.std + self.mean
+
+    def train_ids(self, action: str | None = None) -> list[SeqId]:
+        return [k for k in self.train if action is None or k[1] == action]
+
+
+def _read(spec: DatasetSpec, folder: Path, seq: SeqId) -> tuple[np.ndarray | None, Path]:
+    stem = spec.stem(folder, seq)
+    path = find_motion_file(stem)
+    if path is None:
+        return None, stem.with_name(stem.name + ".txt[.gz]")
+    return read_motion_file(path, spec.n_cols), path
+
+
+def load(
+    spec: DatasetSpec,
+    root: str | Path,
+    actions: str | list[str] | tuple[str, ...],
+    stats: StatsMode = "per_action",
+    require_test: bool = True,
+) -> MotionData:
+    """Load the actions' train and test sequences and their normalization statistics.
+
+    ``stats="per_action"`` takes statistics over the training files of ``actions``
+    (SkelNet's regime when one action is given); ``"pooled"`` over every action of the
+    dataset (Martinez's multi-action regime). A missing test file raises DataError when
+    ``require_test`` (the evaluation needs it); missing training files are recorded.
+    """
+    actions = (actions,) if isinstance(actions, str) else tuple(actions)
+    if not actions:
+        raise DataError("no actions given")
+    for action in actions:
+        spec.check_action(action)
+    if stats not in ("per_action", "pooled"):
+        raise DataError(f"unknown stats mode {stats!r}; use 'per_action' or 'pooled'")
+    folder = spec.locate(root)
+
+    missing: list[Path] = []
+    stats_actions = spec.actions if stats == "pooled" else actions
+    full_rate: list[np.ndarray] = []
+    train: dict[SeqId, np.ndarray] = {}
+    for action in stats_actions:
+        for seq in spec.train_ids(action):
+            data, path = _read(spec, folder, seq)
+            if data is None:
+                missing.append(path)
+                continue
+            full_rate.append(data)
+            if action in actions:
+                train[seq] = data[::2]
+    if not train:
+        raise DataError(
+            f"{folder}: no training file found for {', '.join(actions)} "
+            f"(looked for e.g. {missing[0] if missing else '?'})"
+        )
+
+    test: dict[SeqId, np.ndarray] = {}
+    for action in actions:
+        for seq in spec.test_ids(action):
+            data, path = _read(spec, folder, seq)
+            if data is None:
+                if require_test:
+                    raise DataError(
+                        f"{path}: missing test file; {spec.title} '{action}' cannot be "
+                        "evaluated under the standard protocol"
+                    )
+                missing.append(path)
+                continue
+            test[seq] = data[::2]
+
+    mean, std, used = normalization_stats(np.concatenate(full_rate, axis=0))
+    if tuple(used) != spec.used_dims:
+        raise DataError(
+            f"{folder}: {len(used)} dims vary in the training data of {', '.join(stats_actions)}, "
+            f"the standard {spec.title} protocol uses {len(spec.used_dims)}; "
+            "the files are not the standard release"
+        )
+    return MotionData(spec, folder, actions, stats, train, test, mean, std, used, missing)
+
+
+def normalization_stats(frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-dim mean, std (ddof 0, set to 1 where < 1e-4) and the indices of the kept dims."""
+    mean = frames.mean(axis=0)
+    std = frames.std(axis=0)
+    used = np.flatnonzero(std >= STD_EPS)
+    std = np.where(std < STD_EPS, 1.0, std)
+    return mean, std, used

@@ -1,0 +1,197 @@
+"""SkelNet (Guo & Choi 2019), K independent models stacked into one set of tensors.
+
+One step maps the current pose x (normalized used dims) to the next one:
+
+    branch g:  FC -> act -> drop, three times, on the dims of body part g
+    shared:    concat(branches [, long prior]) -> FC to the pose -> act -> drop -> + x
+
+Stacking K models (one per action, seed or variant of the same shape) turns the small
+matmuls into batched ones (``bmm``), much cheaper per model than a Python loop on a CPU
+(TOOLING §5). The five branches are batched too: layer 1 is one dense matmul whose weight
+is kept zero outside the block structure, layers 2-3 are bmm over (K * branches).
+
+The layer-1 block structure is kept by masking w1's gradient (a hook), so the forward
+needs no mask multiply.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from ..parts import Partition, get_partition
+
+INIT_SCALE = 0.04  # every weight and bias ~ U(-0.04, 0.04), as the official code
+LRELU_SLOPE = 0.2
+
+
+@dataclass(frozen=True)
+class SkelNetConfig:
+    """One SkelNet variant. Defaults = what the official code ran (PROTOCOL §5, §9)."""
+
+    partition: str = "five"  # a name in parts.py: five / ud / lr / whole (no branches)
+    branch_dims: tuple[int, int, int] = (128, 256, 128)  # paper text: (64, 128, 64)
+    activation: str = "lrelu"  # lrelu / tanh / identity
+    dropout: float = 0.2  # TF keep_prob 0.8
+    final_act: bool = True  # activation + dropout after the shared layer, before "+ x"
+    residual: bool = True
+    long_prior: int = 0  # S > 0 adds the long-prior branch over the last S frames
+    prior_dims: tuple[int, int, int] = (1024, 512, 256)
+
+
+# The named configurations of the paper's ablations (Table 3) and §9's flags.
+VARIANTS: dict[str, SkelNetConfig] = {
+    "skelnet": SkelNetConfig(),
+    "paper_widths": SkelNetConfig(branch_dims=(64, 128, 64)),
+    "no_final_act": SkelNetConfig(final_act=False),
+    "tanh": SkelNetConfig(activation="tanh"),
+    "no_residual": SkelNetConfig(residual=False),
+    "no_branches": SkelNetConfig(partition="whole"),
+    "no_branches_no_lrelu": SkelNetConfig(partition="whole", activation="identity"),
+    "no_branches_no_lrelu_no_dropout": SkelNetConfig(
+        partition="whole", activation="identity", dropout=0.0
+    ),
+    "no_dropout": SkelNetConfig(dropout=0.0),
+    "ud": SkelNetConfig(partition="ud"),
+    "lr": SkelNetConfig(partition="lr"),
+    "long_prior": SkelNetConfig(long_prior=10),
+}
+
+
+def _activation(name: str):
+    if name == "lrelu":
+        return lambda z: F.leaky_relu(z, LRELU_SLOPE)
+    if name == "tanh":
+        return torch.tanh
+    if name == "identity":
+        return lambda z: z
+    raise ValueError(f"unknown activation {name!r}; use lrelu, tanh or identity")
+
+
+class StackedSkelNet(nn.Module):
+    """K SkelNets of one configuration; inputs and outputs carry a leading K axis."""
+
+    def __init__(self, config: SkelNetConfig, dataset: str, k: int,
+                 generators: list[torch.Generator]):
+        """``generators``: one per model; model i's initial weights and dropout masks come
+        from generator i only, so a run does not depend on which others it is stacked with."""
+        super().__init__()
+        if len(generators) != k:
+            raise ValueError(f"need one generator per model ({k}), got {len(generators)}")
+        self.generators = generators
+        self.config = config
+        self.dataset = dataset
+        self.k = k
+        part: Partition = get_partition(dataset, config.partition)
+        self.dim = part.dim
+        self.groups = len(part.groups)
+        h1, h2, h3 = config.branch_dims
+        mask = torch.zeros(self.dim, self.groups * h1)
+        for g, idx in enumerate(part.groups):
+            mask[list(idx), g * h1 : (g + 1) * h1] = 1.0
+        self.register_buffer("mask1", mask)
+        g = self.groups
+
+        def uniform(k_rows: int, *shape: int) -> nn.Parameter:
+            per_model = k_rows // k  # 1, or the number of branches for branch-stacked weights
+            rows = [torch.rand(per_model, *shape, generator=gen, device=gen.device)
+                    for gen in generators]
+            return nn.Parameter((torch.cat(rows) * 2 - 1) * INIT_SCALE)
+
+        self.w1, self.b1 = uniform(k, self.dim, g * h1), uniform(k, 1, g * h1)
+        self.w2, self.b2 = uniform(k * g, h1, h2), uniform(k * g, 1, h2)
+        self.w3, self.b3 = uniform(k * g, h2, h3), uniform(k * g, 1, h3)
+        features = g * h3
+        if config.long_prior:
+            p1, p2, p3 = config.prior_dims
+            self.wp1, self.bp1 = uniform(k, config.long_prior * self.dim, p1), uniform(k, 1, p1)
+            self.wp2, self.bp2 = uniform(k, p1, p2), uniform(k, 1, p2)
+            self.wp3, self.bp3 = uniform(k, p2, p3), uniform(k, 1, p3)
+            features += p3
+        self.ws, self.bs = uniform(k, features, self.dim), uniform(k, 1, self.dim)
+        with torch.no_grad():
+            self.w1.mul_(self.mask1)
+        self.act = _activation(config.activation)
+        self.w1.register_hook(lambda grad: grad * self.mask1)
+
+    def _drop(self, z: torch.Tensor) -> torch.Tensor:
+        p = self.config.dropout
+        if not (p and self.training):
+            return z
+        shape = (z.shape[0] // self.k,) + z.shape[1:]
+        noise = torch.cat([torch.rand(shape, generator=g, device=z.device) for g in self.generators])
+        return z * (noise >= p).to(z.dtype).mul_(1.0 / (1.0 - p))  # inverted dropout
+
+    def _fc(self, x: torch.Tensor, name: str) -> torch.Tensor:
+        return torch.baddbmm(getattr(self, "b" + name), x, getattr(self, "w" + name))
+
+    def step(self, x: torch.Tensor, history: torch.Tensor | None = None) -> torch.Tensor:
+        """One pose step. x: (K, B, dim); history: (K, B, S * dim) for the long prior."""
+        k, b, _ = x.shape
+        h1, h2, h3 = self.config.branch_dims
+        g = self.groups
+        h = self._drop(self.act(self._fc(x, "1")))
+        h = h.view(k, b, g, h1).transpose(1, 2).reshape(k * g, b, h1)
+        h = self._drop(self.act(self._fc(h, "2")))
+        h = self._drop(self.act(self._fc(h, "3")))
+        h = h.view(k, g, b, h3).transpose(1, 2).reshape(k, b, g * h3)
+        if self.config.long_prior:
+            p = self._drop(self.act(self._fc(history, "p1")))
+            p = self._drop(self.act(self._fc(p, "p2")))
+            p = self._drop(self.act(self._fc(p, "p3")))
+            h = torch.cat([h, p], dim=-1)
+        y = self._fc(h, "s")
+        if self.config.final_act:
+            y = self._drop(self.act(y))
+        return x + y if self.config.residual else y
+
+    def rollout(self, observed: torch.Tensor, t_out: int) -> torch.Tensor:
+        """Autoregressive prediction from the observed frames (K, B, S, dim) -> (K, B, T, dim).
+
+        Only the last observed frame seeds plain SkelNet; the long prior also reads the
+        last S frames and slides that window over its own outputs.
+        """
+        x = observed[:, :, -1]
+        s = self.config.long_prior
+        window = observed[:, :, -s:] if s else None
+        outputs = []
+        for _ in range(t_out):
+            history = window.flatten(2) if s else None
+            x = self.step(x, history)
+            outputs.append(x)
+            if s:
+                window = torch.cat([window[:, :, 1:], x[:, :, None]], dim=2)
+        return torch.stack(outputs, dim=2)
+
+    def per_model_sq_norm(self) -> torch.Tensor:
+        """(K,) sum of squares of every real weight and bias of each model (for the L2 term)."""
+        total = torch.zeros(self.k, device=self.w1.device)
+        for name, p in self.named_parameters():
+            total = total + _per_model(p, self.k).pow(2).sum(dim=1)
+        return total
+
+    def n_parameters(self) -> int:
+        """Trainable parameters of one model (masked-out layer-1 entries excluded)."""
+        total = 0
+        for name, p in self.named_parameters():
+            total += int(self.mask1.sum()) if name == "w1" else p.numel() // self.k
+        return total
+
+    def select(self, index: int) -> "StackedSkelNet":
+        """A K = 1 copy holding model ``index``."""
+        one = StackedSkelNet(self.config, self.dataset, 1, [torch.Generator().manual_seed(0)])
+        one.generators = [self.generators[index]]
+        state = {}
+        for name, p in self.named_parameters():
+            state[name] = _per_model(p, self.k)[index].reshape((-1,) + p.shape[1:])
+        state["mask1"] = self.mask1
+        one.load_state_dict(state)
+        return one.to(self.w1.device)
+
+
+def _per_model(p: torch.Tensor, k: int) -> torch.Tensor:
+    """View a stacked parameter as (K, -1) (branch-stacked tensors are K-major)."""
+    return p.reshape(k, -1)
+

@@ -1,0 +1,153 @@
+"""Figures: skeletons coloured by body part, pose sequences, test windows, error curves."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from .kinematics import SKELETONS, Skeleton, forward_kinematics
+from .parts import get_partition
+
+PART_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd"]
+
+
+def joint_parts(dataset: str) -> np.ndarray:
+    """Index of the five-part group each joint belongs to (end joints inherit the parent's)."""
+    skeleton = SKELETONS[dataset]
+    part = get_partition(dataset, "five")
+    owner = np.full(skeleton.n_joints, -1)
+    for g in range(len(part.groups)):
+        owner[part.metric_dims(g)[::3] // 3] = g
+    owner[0] = 0  # the root travels with the first branch (global dims)
+    for j, p in enumerate(skeleton.parents):
+        if owner[j] < 0 and p >= 0:
+            owner[j] = owner[p]
+    return owner
+
+
+def draw_pose(ax, positions: np.ndarray, skeleton: Skeleton, dataset: str | None = None,
+              color: str | None = None, shift: float = 0.0, lw: float = 2.0) -> None:
+    """Front view (x right, y up) of one pose (J, 3); bones coloured by body part."""
+    owner = joint_parts(dataset) if dataset else None
+    for p, j in skeleton.bones():
+        c = color or (PART_COLORS[owner[j]] if owner is not None else "k")
+        ax.plot(positions[[p, j], 0] + shift, positions[[p, j], 1], color=c, lw=lw,
+                solid_capstyle="round")
+    ax.set_aspect("equal")
+    ax.axis("off")
+
+
+def plot_parts(frame: np.ndarray, dataset: str, title: str = "") -> plt.Figure:
+    """One pose with SkelNet's five body parts in colour and a legend."""
+    skeleton = SKELETONS[dataset]
+    fig, ax = plt.subplots(figsize=(3.5, 4.5))
+    draw_pose(ax, forward_kinematics(frame, skeleton), skeleton, dataset)
+    names = get_partition(dataset, "five").names
+    for g, name in enumerate(names):
+        ax.plot([], [], color=PART_COLORS[g], lw=3, label=name.replace("_", " "))
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False, fontsize=8)
+    ax.set_title(title or f"{dataset}: the five SkelNet branches", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def plot_sequence(frames: np.ndarray, dataset: str, every: int = 5, title: str = "",
+                  predicted_from: int | None = None) -> plt.Figure:
+    """A strip of poses every ``every`` frames; frames from ``predicted_from`` on in red."""
+    skeleton = SKELETONS[dataset]
+    pos = forward_kinematics(frames[::every], skeleton)
+    width = np.ptp(pos[..., 0]) + 1e-9
+    fig, ax = plt.subplots(figsize=(min(1.0 * len(pos), 14), 3))
+    for i, p in enumerate(pos):
+        predicted = predicted_from is not None and i * every >= predicted_from
+        draw_pose(ax, p, skeleton, color="#d62728" if predicted else "#333333",
+                  shift=i * width * 0.9, lw=1.5)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def plot_windows(windows: list, lengths: dict, title: str = "") -> plt.Figure:
+    """Where each protocol's test windows sit in the test sequences (a row per protocol
+    and sequence). ``windows``: protocol.Windows objects; ``lengths``: seq id -> frames."""
+    rows = [(w, seq) for w in windows for seq in lengths]
+    fig, ax = plt.subplots(figsize=(8, 0.6 + 0.45 * len(rows)))
+    for row, (w, seq) in enumerate(rows):
+        ax.plot([0, lengths[seq]], [row, row], color="#cccccc", lw=7, solid_capstyle="butt")
+        span = 50 + w.t_out
+        for s, v in zip(w.seqs, w.starts):
+            if s == seq:
+                ax.plot([v, v + span], [row, row], color="#1f77b4", lw=7,
+                        alpha=0.8 if len(w) <= 8 else 0.15, solid_capstyle="butt")
+    ax.set_yticks(range(len(rows)), [f"{w.protocol}  {'/'.join(map(str, seq))}" for w, seq in rows],
+                  fontsize=8)
+    ax.set_xlabel("frame (25 fps)")
+    ax.set_ylim(-0.7, len(rows) - 0.3)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def plot_protocol_spread(df: pd.DataFrame, metric: str, title: str = "") -> plt.Figure:
+    """Per action: the 8-window value next to the 256-window value of one metric."""
+    sel = df[(df["metric"] == metric) & ~df["action"].isin(["average", "std"])]
+    datasets = list(dict.fromkeys(sel["dataset"]))
+    fig, axes = plt.subplots(1, len(datasets), figsize=(5 * len(datasets), 3.2), squeeze=False)
+    for ax, dataset in zip(axes[0], datasets):
+        d = sel[sel["dataset"] == dataset].pivot_table(index="action", columns="protocol",
+                                                       values="value", sort=False)
+        x = np.arange(len(d))
+        for i, protocol in enumerate(d.columns):
+            ax.bar(x + (i - 0.5) * 0.4, d[protocol], width=0.4, label=protocol)
+        ax.set_xticks(x, d.index, rotation=60, ha="right", fontsize=8)
+        ax.set_ylabel(f"{metric} (rad)")
+        ax.set_title(f"{dataset}", fontsize=9)
+        ax.legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def plot_part_curves(curves: dict[str, dict[str, np.ndarray]], title: str = "") -> plt.Figure:
+    """The paper's Figure 2: one panel per body part, one line per method."""
+    methods = list(curves)
+    parts = list(curves[methods[0]])
+    cols = 3
+    rows = int(np.ceil(len(parts) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 2.8 * rows), squeeze=False)
+    for ax, part in zip(axes.flat, parts):
+        for m in methods:
+            c = curves[m][part]
+            ax.plot((np.arange(len(c)) + 1) * 40, c, label=m)
+        ax.set_title(part.replace("_", " "), fontsize=9)
+        ax.set_xlabel("ms")
+        ax.set_ylabel("Euler error (rad)")
+    for ax in list(axes.flat)[len(parts):]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def plot_training_curves(logs: dict[str, pd.DataFrame], title: str = "") -> plt.Figure:
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    for name, log in logs.items():
+        ax.plot(log["iteration"], log["mse"], label=name, lw=1)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("training MSE (normalized)")
+    ax.set_yscale("log")
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def save(fig: plt.Figure, out_dir: str | Path, name: str) -> Path:
+    folder = Path(out_dir) / "figures"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.png"
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    return path

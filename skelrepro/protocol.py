@@ -1,0 +1,115 @@
+"""Test windows (by name) and the training-window sampler.
+
+Named test protocols (PROTOCOL §2, §4):
+
+- ``srnn8``: the 8 windows every paper reports (Jain et al.'s SRNN seeds for H3.6M,
+  Li et al.'s CSS draw for CMU); ``RandomState(1234567890)`` re-created per action.
+- ``win256``: the same draw continued to 256 windows (the first 8 are ``srnn8``), to show
+  how noisy eight windows are.
+- ``all``: every admissible start, stride 1.
+
+A window is 50 observed frames (49 "encoder" frames and the last observed frame at index
+49) followed by ``t_out`` target frames.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .data.dataset import MotionData
+from .data.io import DataError
+from .data.specs import SeqId
+
+SOURCE_LEN = 50  # observed frames per window (index 49 = the seed / last observed frame)
+H36M_TEST_SPAN = 150  # SRNN bound: prefix 50 + suffix 100, whatever the horizon
+SRNN_SEED = 1234567890
+PROTOCOLS = {"srnn8": 8, "win256": 256, "all": None}
+
+
+@dataclass(frozen=True)
+class Windows:
+    """Which windows of which test sequences one action is evaluated on."""
+
+    protocol: str
+    action: str
+    t_out: int
+    seqs: tuple[SeqId, ...]
+    starts: np.ndarray  # (W,) start frame of each window in its 25 fps sequence
+
+    def __len__(self) -> int:
+        return len(self.starts)
+
+
+def srnn_starts(lengths: list[int], n: int, low: int, span: int) -> tuple[list[int], np.ndarray]:
+    """Draw ``n`` starts alternating over the test sequences, numpy legacy ``randint``.
+
+    Returns (which sequence each window uses, start). Legacy RandomState semantics matter:
+    the rejection sampling depends on the range, so torch or Generator would differ.
+    """
+    rng = np.random.RandomState(SRNN_SEED)
+    which = [i % len(lengths) for i in range(n)]
+    starts = np.array([rng.randint(low, lengths[w] - span) for w in which], dtype=np.int64)
+    return which, starts
+
+
+def test_windows(data: MotionData, action: str, protocol: str, t_out: int) -> Windows:
+    """The named test windows of ``action`` for horizon ``t_out`` (10 or 25 frames)."""
+    if protocol not in PROTOCOLS:
+        raise DataError(f"unknown protocol {protocol!r}; known: {', '.join(PROTOCOLS)}")
+    spec = data.spec
+    seqs = [s for s in spec.test_ids(action)]
+    absent = [s for s in seqs if s not in data.test]
+    if absent:
+        raise DataError(f"{spec.title} '{action}': test sequence(s) {absent} not loaded")
+    lengths = [len(data.test[s]) for s in seqs]
+    span = SOURCE_LEN + t_out if spec.test_bound_depends_on_horizon else H36M_TEST_SPAN
+    low = spec.test_start_low
+    for seq, n in zip(seqs, lengths):
+        if n - span <= low:
+            raise DataError(f"{spec.title} {seq}: only {n} frames, too short for {span}-frame windows")
+    n = PROTOCOLS[protocol]
+    if n is None:
+        pairs = [(i, s) for i, length in enumerate(lengths) for s in range(low, length - span)]
+        which = [p[0] for p in pairs]
+        starts = np.array([p[1] for p in pairs], dtype=np.int64)
+    else:
+        which, starts = srnn_starts(lengths, n, low, span)
+    return Windows(protocol, action, t_out, tuple(seqs[w] for w in which), starts)
+
+
+def window_frames(data: MotionData, windows: Windows) -> np.ndarray:
+    """Raw frames of every window: (W, 50 + t_out, n_cols)."""
+    length = SOURCE_LEN + windows.t_out
+    return np.stack([data.test[s][v : v + length] for s, v in zip(windows.seqs, windows.starts)])
+
+
+class TrainSampler:
+    """Training batches as in the reference code: sequences uniform with replacement,
+    start uniform in [low, n - (50 + t_out)), from a seeded numpy RandomState."""
+
+    def __init__(self, data: MotionData, action: str | None, t_out: int, seed: int):
+        self.ids = data.train_ids(action)
+        if not self.ids:
+            raise DataError(f"no training sequences for {action!r}")
+        self.seqs = [data.normalize(data.train[k]) for k in self.ids]
+        self.t_out = t_out
+        self.low = data.spec.train_start_low
+        self.rng = np.random.RandomState(seed)
+
+    def batch(self, size: int) -> np.ndarray:
+        """(size, 50 + t_out, dim) normalized windows."""
+        length = SOURCE_LEN + self.t_out
+        keys = self.rng.randint(0, len(self.seqs), size)
+        out = []
+        for k in keys:
+            seq = self.seqs[k]
+            start = self.rng.randint(self.low, len(seq) - length)
+            out.append(seq[start : start + length])
+        return np.stack(out)
+
+    def state(self) -> dict:
+        return {"rng": self.rng.get_state()}
+
+    def load_state(self, state: dict) -> None:
+        self.rng.set_state(state["rng"])

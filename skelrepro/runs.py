@@ -1,0 +1,77 @@
+"""A training run as data: its frozen configuration, its key, and its cache folder.
+
+A run's key hashes everything that determines its weights (dataset, action, horizon,
+model variant, training hyperparameters, noise, seed) plus the identity of the data.
+The iteration budget is *not* part of it: with a constant learning rate the model at
+iteration 15,000 of a 30,000-iteration run is the 15,000-iteration model, so profiles
+read different snapshots of the same run.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from .models.skelnet import VARIANTS, SkelNetConfig
+
+POOLED = "all"  # action name of a model trained on every action of the dataset
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """SkelNet's optimisation, as the official code runs it (PROTOCOL §5)."""
+
+    batch_size: int = 16
+    lr: float = 0.01  # plain SGD, constant
+    clip: float = 5.0  # global gradient-norm clip (per model)
+    l2: float = 0.001  # explicit 0.001 * sum(0.5 * ||v||^2) over all weights and biases
+
+
+PAPER_ITERATIONS = 30_000
+CODE_VERSION = 1  # bump when a change alters trained weights, so old cache entries are not reused
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    dataset: str  # h36m / cmu
+    action: str  # an action, or "all" (one model on every action)
+    t_out: int  # 25 long-term, 10 short-term
+    variant: str = "skelnet"  # a name in models.skelnet.VARIANTS
+    stats: str = "per_action"  # normalization statistics: per_action / pooled
+    noise_std: float = 0.0  # Gaussian input noise in normalized space (robustness study)
+    seed: int = 0
+    train: TrainConfig = field(default_factory=TrainConfig)
+
+    @property
+    def model(self) -> SkelNetConfig:
+        try:
+            return VARIANTS[self.variant]
+        except KeyError:
+            raise ValueError(f"unknown SkelNet variant {self.variant!r}; known: "
+                             f"{', '.join(VARIANTS)}") from None
+
+    def describe(self) -> dict:
+        return {**asdict(self), "model": asdict(self.model), "code_version": CODE_VERSION}
+
+    def key(self, data_id: str) -> str:
+        blob = json.dumps({"run": self.describe(), "data": data_id}, sort_keys=True)
+        return hashlib.sha1(blob.encode()).hexdigest()[:16]
+
+    def label(self) -> str:
+        noise = f" noise {self.noise_std}" if self.noise_std else ""
+        return f"{self.variant} {self.dataset}/{self.action} T={self.t_out} seed {self.seed}{noise}"
+
+
+def cache_root() -> Path:
+    """Where checkpoints live: $SKELREPRO_CACHE, else ~/.cache/skelrepro (never in git)."""
+    return Path(os.environ.get("SKELREPRO_CACHE", Path.home() / ".cache" / "skelrepro"))
+
+
+def run_dir(run: RunConfig, data_id: str, cache: Path | None = None) -> Path:
+    return (cache or cache_root()) / "runs" / run.key(data_id)
+
+
+def snapshot_path(run: RunConfig, data_id: str, iteration: int, cache: Path | None = None) -> Path:
+    return run_dir(run, data_id, cache) / f"it{iteration:06d}.pt"

@@ -1,0 +1,123 @@
+"""Results as tidy rows, beside the paper's numbers, written as CSV + Markdown + provenance.
+
+Long form: one row per (dataset, protocol, method, action, metric). ``paper`` holds the
+published number where there is one and ``delta`` = value - paper.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import paper as paper_numbers
+from .metrics import table_aggregate
+
+COLUMNS = ["dataset", "protocol", "method", "action", "metric", "value", "paper", "delta",
+           "t_out", "n_windows", "note"]
+AGGREGATES = ("average", "std")
+
+
+def summary_rows(dataset: str, protocol: str, method: str, action: str, summary: dict,
+                 t_out: int, n_windows: int, metrics: tuple[str, ...] | None = None,
+                 note: str = "") -> list[dict]:
+    keys = metrics or tuple(summary)
+    return [dict(dataset=dataset, protocol=protocol, method=method, action=action, metric=m,
+                 value=summary[m], t_out=t_out, n_windows=n_windows, note=note) for m in keys]
+
+
+def with_aggregates(rows: list[dict]) -> pd.DataFrame:
+    """Append mean and sample std over actions for every (dataset, protocol, method, metric)."""
+    df = pd.DataFrame(rows)
+    extra = []
+    for key, grp in df.groupby(["dataset", "protocol", "method", "metric", "t_out"], sort=False):
+        grp = grp[~grp["action"].isin(AGGREGATES)]
+        if len(grp) < 2:
+            continue
+        mean, std = table_aggregate(grp["value"].tolist())
+        base = dict(zip(["dataset", "protocol", "method", "metric", "t_out"], key))
+        note = f"over {len(grp)} actions: {', '.join(grp['action'])}"
+        extra.append({**base, "action": "average", "value": mean, "n_windows": grp["n_windows"].sum(), "note": note})
+        extra.append({**base, "action": "std", "value": std, "n_windows": grp["n_windows"].sum(), "note": note})
+    return pd.concat([df, pd.DataFrame(extra)], ignore_index=True) if extra else df
+
+
+def attach_paper(df: pd.DataFrame, table: str, methods: dict[str, str],
+                 real_data: bool = True) -> pd.DataFrame:
+    """Fill ``paper``/``delta`` from paper.py; ``methods`` maps our method name to the paper's.
+
+    Only the srnn8 protocol on the real data is comparable to the papers (256-window rows
+    and synthetic data get none).
+    """
+    df = df.copy()
+    def published(row):
+        if not real_data or row["protocol"] != "srnn8" or row["method"] not in methods:
+            return np.nan
+        v = paper_numbers.lookup(table, row["dataset"], methods[row["method"]], row["action"], row["metric"])
+        return np.nan if v is None else v
+    df["paper"] = df.apply(published, axis=1) if len(df) else []
+    df["delta"] = df["value"] - df["paper"]
+    for col in COLUMNS:
+        if col not in df:
+            df[col] = "" if col == "note" else np.nan
+    df["note"] = df["note"].fillna("")
+    return df[COLUMNS]
+
+
+def to_markdown(df: pd.DataFrame, title: str) -> str:
+    """One pivot per (dataset, protocol, method, horizon): actions x metrics, 'ours (paper)'."""
+    out = [f"# {title}", ""]
+    for (dataset, protocol, method, t_out), grp in df.groupby(
+            ["dataset", "protocol", "method", "t_out"], sort=False):
+        metrics = list(dict.fromkeys(grp["metric"]))
+        actions = list(dict.fromkeys(grp["action"]))
+        out.append(f"## {dataset} · {protocol} · {method} · T={int(t_out)}")
+        out.append("")
+        out.append("| action | " + " | ".join(metrics) + " |")
+        out.append("|---|" + "---|" * len(metrics))
+        for action in actions:
+            cells = []
+            for m in metrics:
+                r = grp[(grp["action"] == action) & (grp["metric"] == m)]
+                if r.empty:
+                    cells.append("")
+                    continue
+                v, p = r["value"].iloc[0], r["paper"].iloc[0]
+                cells.append(f"{v:.3f}" + ("" if pd.isna(p) else f" ({p:.2f})"))
+            out.append(f"| {action} | " + " | ".join(cells) + " |")
+        notes = sorted({n for n in grp["note"] if n and not n.startswith("over ")})
+        out += [""] + [f"Note: {n}" for n in notes] + ([""] if notes else [])
+    out.append("Values: ours (paper). Radians, Euler-angle error.")
+    return "\n".join(out) + "\n"
+
+
+def write_table(df: pd.DataFrame, name: str, out_dir: str | Path, provenance: dict,
+                title: str | None = None) -> Path:
+    """Write ``tables/<name>.csv``, ``.md`` and ``.provenance.json`` (each atomically)."""
+    folder = Path(out_dir) / "tables"
+    folder.mkdir(parents=True, exist_ok=True)
+    csv_path = folder / f"{name}.csv"
+    _atomic_text(csv_path, df.to_csv(index=False, float_format="%.6f"))
+    md = to_markdown(df, title or name)
+    md += "\nProvenance: " + ", ".join(f"{k}={v}" for k, v in provenance.items()
+                                       if k in ("commit", "profile", "data", "seeds", "wall_s")) + "\n"
+    _atomic_text(folder / f"{name}.md", md)
+    _atomic_text(folder / f"{name}.provenance.json", json.dumps(provenance, indent=2, default=str))
+    return csv_path
+
+
+def _atomic_text(path: Path, text: str) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def wide(df: pd.DataFrame, dataset: str, protocol: str = "srnn8", with_paper: bool = True) -> pd.DataFrame:
+    """Display view: actions x (method, metric), rounded; paper values in brackets."""
+    sel = df[(df["dataset"] == dataset) & (df["protocol"] == protocol)].copy()
+    sel["cell"] = [f"{v:.3f}" + ("" if (not with_paper or pd.isna(p)) else f" ({p:.2f})")
+                   for v, p in zip(sel["value"], sel["paper"])]
+    out = sel.pivot_table(index="action", columns=["method", "metric"], values="cell",
+                          aggfunc="first", sort=False)
+    return out

@@ -1,0 +1,245 @@
+"""Training SkelNet runs: many at once, deterministic, resumable.
+
+Runs whose models have the same shape are stacked into one :class:`StackedSkelNet` and
+trained together; each keeps its own data sampler, initial weights, dropout masks,
+gradient clip and L2 term, so its result does not depend on its companions. A group
+checkpoint is written every ``checkpoint_every`` iterations; a killed job resumes from it
+and reaches bit-identical weights. Snapshots of each run are written at the requested
+iterations.
+"""
+from __future__ import annotations
+
+import csv
+import os
+import zlib
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from .data.dataset import MotionData, load
+from .data.specs import get_spec
+from .models.skelnet import StackedSkelNet
+from .protocol import SOURCE_LEN, TrainSampler
+from .runs import POOLED, RunConfig, cache_root, run_dir, snapshot_path
+
+LOG_EVERY = 100
+
+
+def set_threads(n: int = 1) -> None:
+    """One torch thread by default: two collapse on a busy 2-core machine (TOOLING §5.3)."""
+    torch.set_num_threads(n)
+
+
+def run_seed(run: RunConfig, data_id: str, stream: int) -> int:
+    return zlib.crc32(f"{run.key(data_id)}/{stream}".encode())
+
+
+def load_for_run(run: RunConfig, root: str | Path, require_test: bool = False) -> MotionData:
+    """The data a run trains on: its action (or all actions) with its statistics."""
+    spec = get_spec(run.dataset)
+    actions = spec.actions if run.action == POOLED else (run.action,)
+    stats = "pooled" if run.action == POOLED else run.stats
+    if run.action == POOLED:
+        return load(spec, root, actions, stats, require_test=False)
+    return load(spec, root, actions, stats, require_test=require_test)
+
+
+@dataclass
+class _Member:
+    run: RunConfig
+    sampler: TrainSampler
+    noise_rng: np.random.RandomState
+    log: list[dict]
+
+
+def _group_dir(keys: list[str], cache: Path) -> Path:
+    return cache / "groups" / f"{zlib.crc32('/'.join(keys).encode()):08x}-{len(keys)}"
+
+
+def _atomic_save(obj, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def train_group(
+    runs: list[RunConfig],
+    root: str | Path,
+    data_id: str,
+    iterations: int,
+    snapshots: tuple[int, ...] = (),
+    cache: Path | None = None,
+    device: str = "cpu",
+    checkpoint_every: int = 1000,
+    stop_after: int | None = None,
+    progress: bool = True,
+) -> None:
+    """Train runs of one model shape to ``iterations``, saving snapshots on the way.
+
+    ``stop_after`` ends the job early without a final checkpoint (tests use it to
+    simulate a kill). Runs whose last snapshot already exists are skipped by the caller.
+    """
+    cache = cache or cache_root()
+    first = runs[0]
+    shape = (first.dataset, first.model, first.t_out, first.train)
+    if any((r.dataset, r.model, r.t_out, r.train) != shape for r in runs):
+        raise ValueError("runs stacked in one group must share dataset, model, horizon and training")
+    snapshots = tuple(sorted(set(snapshots) | {iterations}))
+    keys = [r.key(data_id) for r in runs]
+    gdir = _group_dir(keys, cache)
+    members = []
+    for run in runs:
+        data = load_for_run(run, root)
+        sampler = TrainSampler(data, None if run.action == POOLED else run.action,
+                               run.t_out, seed=run_seed(run, data_id, 0))
+        members.append(_Member(run, sampler, np.random.RandomState(run_seed(run, data_id, 1)), []))
+    generators = [torch.Generator(device=device).manual_seed(run_seed(r, data_id, 2)) for r in runs]
+    model = StackedSkelNet(first.model, first.dataset, len(runs), generators).to(device)
+    start = 0
+    ckpt_path = gdir / "checkpoint.pt"
+    if ckpt_path.exists():
+        start = _restore(torch.load(ckpt_path, weights_only=False), model, members, generators)
+    for run in runs:
+        rdir = run_dir(run, data_id, cache)
+        rdir.mkdir(parents=True, exist_ok=True)
+        (rdir / "config.json").write_text(_json(run, data_id))
+
+    tc = first.train
+    model.train()
+    bar = tqdm(range(start, iterations), initial=start, total=iterations, disable=not progress,
+               desc=f"{first.variant} {first.dataset} T={first.t_out} x{len(runs)}", mininterval=2)
+    for it in bar:
+        batch = np.stack([m.sampler.batch(tc.batch_size) for m in members])
+        observed = batch[:, :, :SOURCE_LEN].copy()
+        if first.noise_std:
+            for i, m in enumerate(members):
+                observed[i] += m.noise_rng.normal(0.0, first.noise_std, observed[i].shape)
+        obs = torch.as_tensor(observed, dtype=torch.float32, device=device)
+        target = torch.as_tensor(batch[:, :, SOURCE_LEN:], dtype=torch.float32, device=device)
+        loss_k, mse_k = _step(model, obs, target, tc)
+        if (it + 1) % LOG_EVERY == 0 or it == start:
+            for m, loss, mse in zip(members, loss_k.tolist(), mse_k.tolist()):
+                m.log.append({"iteration": it + 1, "loss": loss, "mse": mse})
+            bar.set_postfix(mse=f"{float(mse_k.mean()):.4f}")
+        done = it + 1
+        if done in snapshots:
+            for i, m in enumerate(members):
+                _atomic_save({"state": model.select(i).state_dict(), "iteration": done,
+                              "config": m.run.describe()},
+                             snapshot_path(m.run, data_id, done, cache))
+                _write_log(m, run_dir(m.run, data_id, cache) / "log.csv")
+        if done % checkpoint_every == 0 or done == iterations:
+            _atomic_save(_checkpoint(done, model, members, generators), ckpt_path)
+        if stop_after is not None and done >= stop_after:
+            break
+    bar.close()
+
+
+def _step(model: StackedSkelNet, obs, target, tc) -> tuple[torch.Tensor, torch.Tensor]:
+    """One SGD step for every stacked model; returns per-model (loss, mse)."""
+    model.zero_grad(set_to_none=True)
+    pred = model.rollout(obs, target.shape[2])
+    mse = (pred - target).pow(2).mean(dim=(1, 2, 3))
+    loss = mse + tc.l2 * 0.5 * model.per_model_sq_norm()
+    loss.sum().backward()
+    with torch.no_grad():
+        params = [p for p in model.parameters()]
+        sq = sum(p.grad.reshape(model.k, -1).pow(2).sum(dim=1) for p in params)
+        scale = tc.clip / torch.clamp(sq.sqrt(), min=tc.clip)  # per-model global-norm clip
+        for p in params:
+            g = p.grad.reshape(model.k, -1) * scale[:, None]
+            p.sub_(tc.lr * g.reshape(p.shape))
+    return loss.detach(), mse.detach()
+
+
+def _checkpoint(done, model, members, generators) -> dict:
+    return {
+        "iteration": done,
+        "state": model.state_dict(),
+        "generators": [g.get_state() for g in generators],
+        "samplers": [m.sampler.state() for m in members],
+        "noise": [m.noise_rng.get_state() for m in members],
+        "logs": [m.log for m in members],
+    }
+
+
+def _restore(ckpt, model, members, generators) -> int:
+    model.load_state_dict(ckpt["state"])
+    for g, s in zip(generators, ckpt["generators"]):
+        g.set_state(s)
+    for m, s, n, log in zip(members, ckpt["samplers"], ckpt["noise"], ckpt["logs"]):
+        m.sampler.load_state(s)
+        m.noise_rng.set_state(n)
+        m.log = list(log)
+    return int(ckpt["iteration"])
+
+
+def _write_log(member: _Member, path: Path) -> None:
+    tmp = path.with_suffix(".tmp")
+    with open(tmp, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=["iteration", "loss", "mse"])
+        writer.writeheader()
+        writer.writerows(member.log)
+    os.replace(tmp, path)
+
+
+def _json(run: RunConfig, data_id: str) -> str:
+    import json
+    return json.dumps({"key": run.key(data_id), "data_id": data_id, **run.describe()}, indent=2)
+
+
+def plan_groups(runs: list[RunConfig], jobs: int) -> list[list[RunConfig]]:
+    """Stack runs of one shape; split the costliest groups so ``jobs`` workers stay busy."""
+    by_shape: dict = {}
+    for r in runs:
+        by_shape.setdefault((r.dataset, r.model, r.t_out, r.train), []).append(r)
+    groups = list(by_shape.values())
+    cost = lambda g: len(g) * g[0].t_out  # noqa: E731 - rollout length dominates
+    share = sum(cost(g) for g in groups) / max(jobs, 1)
+    while jobs > 1 and any(cost(g) > share and len(g) > 1 for g in groups):
+        big = max(groups, key=cost)
+        groups.remove(big)
+        half = (len(big) + 1) // 2
+        groups += [big[:half], big[half:]]
+    return sorted(groups, key=cost, reverse=True)
+
+
+def _worker(args) -> None:
+    set_threads(1)
+    runs, root, data_id, iterations, snapshots, cache, device, progress = args
+    train_group(runs, root, data_id, iterations, snapshots, cache, device, progress=progress)
+
+
+def train_runs(
+    runs: list[RunConfig],
+    root: str | Path,
+    data_id: str,
+    iterations: int,
+    snapshots: tuple[int, ...] = (),
+    cache: Path | None = None,
+    device: str = "cpu",
+    jobs: int = 1,
+    progress: bool = True,
+) -> None:
+    """Train every run that has no snapshot at ``iterations`` yet (others are reused).
+
+    ``jobs`` > 1 runs groups in that many processes with one torch thread each.
+    """
+    cache = cache or cache_root()
+    todo = [r for r in runs if not snapshot_path(r, data_id, iterations, cache).exists()]
+    if not todo:
+        return
+    groups = plan_groups(todo, jobs)
+    tasks = [(g, str(root), data_id, iterations, snapshots, cache, device, progress) for g in groups]
+    if jobs <= 1 or len(groups) == 1:
+        for t in tasks:
+            _worker(t)
+        return
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+        list(pool.map(_worker, tasks))
