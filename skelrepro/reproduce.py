@@ -36,12 +36,19 @@ def resolve_data(profile: str, data_dir: str | None) -> Path:
                     "(a folder holding h3.6m/dataset and/or cmu_mocap)")
 
 
+def resolve_out(profile: str, out_dir: str | Path | None) -> Path:
+    """Default output: results/ for real profiles, build/smoke for smoke (never results/)."""
+    if out_dir:
+        return Path(out_dir).expanduser().resolve()
+    return REPO / ("build/smoke" if get_profile(profile).synthetic else "results")
+
+
 def run(profile: str, data_dir: str | None, out_dir: Path, notebooks: list[str] | None = None,
         device: str = "cpu", jobs: int = 2) -> list[Path]:
     import papermill
 
     data = resolve_data(profile, data_dir)
-    out_dir = out_dir.resolve()
+    out_dir = resolve_out(profile, out_dir)
     executed = out_dir / "executed"
     executed.mkdir(parents=True, exist_ok=True)
     paths = sorted(NOTEBOOKS.glob("[0-9][0-9]_*.ipynb"))
@@ -75,10 +82,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--jobs", type=int, default=2, help="training processes (1 thread each)")
     args = parser.parse_args(argv)
-    out = Path(args.out) if args.out else REPO / ("build/smoke" if args.profile == "smoke" else "results")
     try:
-        get_profile(args.profile)
-        run(args.profile, args.data, out, args.notebooks, args.device, args.jobs)
+        run(args.profile, args.data, resolve_out(args.profile, args.out), args.notebooks,
+            args.device, args.jobs)
     except (DataError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

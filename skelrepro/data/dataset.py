@@ -56,6 +56,19 @@ class MotionData:
         return [k for k in self.train if action is None or k[1] == action]
 
 
+def load_sequence(spec: DatasetSpec, root: str | Path, group: str, action: str,
+                  index: int) -> np.ndarray:
+    """One raw 25 fps sequence, e.g. ("S5", "walking", 1) or ("test", "walking", 1)."""
+    spec.check_action(action)
+    groups = spec.train_groups + spec.test_groups
+    if group not in groups:
+        raise DataError(f"unknown {spec.title} subject/split {group!r}; known: {', '.join(groups)}")
+    data, path = _read(spec, spec.locate(root), (group, action, index))
+    if data is None:
+        raise DataError(f"{path}: file not found")
+    return data[::2]
+
+
 def _read(spec: DatasetSpec, folder: Path, seq: SeqId) -> tuple[np.ndarray | None, Path]:
     stem = spec.stem(folder, seq)
     path = find_motion_file(stem)

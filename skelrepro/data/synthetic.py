@@ -95,7 +95,7 @@ def write_synthetic(path: str | Path, seed: int = 0, frames: tuple[int, int] = (
                     lines = data.count(b"\n")
                     rows.append(f"{rel}\t{git_blob_sha1(data)}\t{len(data)}\t{lines}")
                     if compress or seq[0] != "test":  # CMU test files stay plain .txt
-                        (tmp / (rel + ".gz")).write_bytes(gzip.compress(data, mtime=0))
+                        (tmp / (rel + ".gz")).write_bytes(gzip.compress(data, compresslevel=1, mtime=0))
                     else:
                         (tmp / rel).write_bytes(data)
         (tmp / MANIFEST).write_text("\n".join(rows) + "\n")

@@ -1,0 +1,32 @@
+"""Shared fixtures: the synthetic dataset (always) and the real one (when present)."""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+import torch
+
+from skelrepro.data.synthetic import write_synthetic
+
+REAL_DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+
+torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="session")
+def synthetic_root(tmp_path_factory) -> Path:
+    return write_synthetic(tmp_path_factory.mktemp("synthetic") / "data", seed=0)
+
+
+@pytest.fixture
+def synthetic_copy(synthetic_root, tmp_path) -> Path:
+    """A private copy the test may damage."""
+    return Path(shutil.copytree(synthetic_root, tmp_path / "data"))
+
+
+@pytest.fixture(scope="session")
+def real_root() -> Path:
+    if not (REAL_DATA / "h3.6m").is_dir():
+        pytest.skip(f"real data not found at {REAL_DATA} (tests on the real datasets are skipped)")
+    return REAL_DATA
