@@ -1,0 +1,34 @@
+"""environment.yml cannot be run here (no conda): check it statically against the pip pins."""
+import re
+import tomllib
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_environment_agrees_with_pip():
+    env = yaml.safe_load((ROOT / "environment.yml").read_text())
+    pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    pin = [l for l in (ROOT / "constraints-cpu.txt").read_text().splitlines() if l.startswith("torch==")]
+    assert len(pin) == 1
+    python = next(d for d in env["dependencies"] if isinstance(d, str) and d.startswith("python="))
+    assert python == "python=" + pyproject["project"]["requires-python"].lstrip(">=")
+    pip = next(d["pip"] for d in env["dependencies"] if isinstance(d, dict))
+    assert pin[0] in pip and "-e .[test]" in pip
+
+
+def test_torch_range_admits_the_pin_and_no_cuda_only_release():
+    pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    spec = next(d for d in pyproject["project"]["dependencies"] if d.startswith("torch"))
+    upper = re.search(r"<=([\d.]+)", spec).group(1)
+    assert tuple(map(int, upper.split("."))) <= (2, 14, 1)  # the machines' cap
+
+
+def test_ci_runs_the_readme_commands():
+    readme = (ROOT / "README.md").read_text()
+    ci = (ROOT / ".ci/run").read_text()
+    block = readme.split("## Setup and tests")[1].split("```bash")[1].split("```")[0]
+    for line in filter(None, map(str.strip, block.splitlines())):
+        assert line in ci, line

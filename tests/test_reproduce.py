@@ -1,0 +1,29 @@
+"""The papermill runner writes tables with provenance and fails loudly."""
+import json
+
+import pandas as pd
+import pytest
+
+from skelrepro.data.io import DataError
+from skelrepro.reproduce import main, resolve_data, run
+
+
+def test_runner_writes_tables_with_provenance(tmp_path, synthetic_root):
+    out = tmp_path / "results"
+    run("smoke", str(synthetic_root), out, notebooks=["01"])
+    assert (out / "executed/01_data.ipynb").is_file()
+    table = pd.read_csv(out / "tables/zero_velocity.csv")
+    assert {"dataset", "protocol", "method", "action", "metric", "value", "paper", "delta"} <= set(table)
+    assert set(table["protocol"]) == {"srnn8", "win256"}
+    assert table["paper"].isna().all()  # synthetic data: no published number applies
+    prov = json.loads((out / "tables/zero_velocity.provenance.json").read_text())
+    assert prov["profile"] == "smoke" and prov["data"].startswith("synthetic manifest-")
+    assert prov["commit"] and prov["wall_s"] >= 0
+
+
+def test_real_profiles_need_a_data_folder(tmp_path, capsys):
+    with pytest.raises(DataError, match="pass --data"):
+        resolve_data("cpu", None)
+    assert main(["--profile", "cpu", "--data", str(tmp_path / "nope")]) == 2
+    assert "data folder not found" in capsys.readouterr().err
+    assert main(["--profile", "fast"]) == 2
