@@ -8,7 +8,9 @@ from __future__ import annotations
 from functools import lru_cache
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
+import torch
 
 from .baselines import zero_velocity
 from .data.check import evaluable_actions
@@ -16,8 +18,12 @@ from .data.dataset import load
 from .data.io import DataError
 from .data.specs import CMU, H36M, get_spec
 from .data.synthetic import is_synthetic
+from .data.manifest import data_id
 from .evaluation import evaluate
-from .runs import POOLED, RunConfig
+from .metrics import euler_errors, summarize
+from .models.skelnet import StackedSkelNet
+from .parts import get_partition
+from .runs import POOLED, RunConfig, run_dir, snapshot_path
 from .tables import attach_paper, summary_rows, with_aggregates
 
 LONG, SHORT = 25, 10
@@ -85,3 +91,162 @@ def zero_velocity_table(root: str | Path, avail: dict[str, list[str]],
                                          t_out, len(ev.windows), metrics)
     return attach_paper(with_aggregates(rows), "zero_velocity", {"zero-velocity": "zero-velocity"},
                         real_data=not is_synthetic(root))
+
+
+# ---------------------------------------------------------------- SkelNet tables
+METHOD = "SkelNet (ours)"
+PAPER_METHODS = {METHOD: "SkelNet"}
+TABLE2_ACTIONS = ("eating", "smoking", "discussion")
+TABLE2_METRICS = ("80ms", "160ms", "240ms", "320ms", "400ms")
+
+
+def load_model(run: RunConfig, data_id: str, iteration: int, device: str = "cpu",
+               cache: Path | None = None) -> StackedSkelNet:
+    """The K = 1 model of ``run`` at ``iteration`` (its snapshot must exist)."""
+    path = snapshot_path(run, data_id, iteration, cache)
+    if not path.is_file():
+        raise DataError(f"{path}: no snapshot of {run.label()} at iteration {iteration}; "
+                        "train it first (python -m skelrepro train ...)")
+    model = StackedSkelNet(run.model, run.dataset, 1, [torch.Generator().manual_seed(0)])
+    model.load_state_dict(torch.load(path, map_location=device)["state"])
+    return model.to(device).eval()
+
+
+def skelnet_predictor(model: StackedSkelNet, device: str = "cpu"):
+    """Wrap a K = 1 model as an evaluation.Predictor (inference mode, no dropout)."""
+    def predict(observed: np.ndarray, t_out: int) -> np.ndarray:
+        x = torch.as_tensor(observed, dtype=torch.float32, device=device)[None]
+        with torch.no_grad():
+            return model.rollout(x, t_out)[0].double().cpu().numpy()
+    return predict
+
+
+def run_actions(run: RunConfig, avail: dict[str, list[str]]) -> list[str]:
+    """Actions a run is evaluated on: its own, or every evaluable one for a pooled model."""
+    return list(avail.get(run.dataset, [])) if run.action == POOLED else [run.action]
+
+
+def evaluate_runs(runs: list[RunConfig], root: str | Path, avail: dict[str, list[str]],
+                  iteration: int, protocol: str, device: str = "cpu") -> dict:
+    """(run, action) -> Evaluation on ``protocol`` at each run's own horizon."""
+    did = data_id(root)
+    out = {}
+    for run in runs:
+        predict = skelnet_predictor(load_model(run, did, iteration, device), device)
+        for action in run_actions(run, avail):
+            data = eval_data(run.dataset, root, action)
+            out[(run, action)] = evaluate(data, action, protocol, run.t_out, predict, run.noise_std)
+    return out
+
+
+def skelnet_table(table: str, runs: list[RunConfig], root: str | Path,
+                  avail: dict[str, list[str]], iteration: int, protocols: tuple[str, ...],
+                  metrics: tuple[str, ...], actions: tuple[str, ...] | None = None,
+                  device: str = "cpu") -> tuple[pd.DataFrame, dict]:
+    """SkelNet rows (mean over seeds) beside zero-velocity and the paper.
+
+    Returns the table and the srnn8 evaluations of the first seed (for predictions/plots).
+    Actions listed in ``actions`` but not evaluable get a row saying so.
+    """
+    rows, first = [], {}
+    t_out = runs[0].t_out
+    note = f"{iteration} iterations, model at the end of the budget (no test-set selection)"
+    for protocol in protocols:
+        evals = evaluate_runs(runs, root, avail, iteration, protocol, device)
+        if protocol == "srnn8":
+            first = {k: v for k, v in evals.items() if k[0].seed == runs[0].seed}
+        per_action: dict = {}
+        for (run, action), ev in evals.items():
+            if actions is None or action in actions:
+                per_action.setdefault((run.dataset, action), []).append((run, ev))
+        for (dataset, action), items in per_action.items():
+            summaries = pd.DataFrame([ev.summary() for _, ev in items])
+            seeds = sorted(r.seed for r, _ in items)
+            regime = "one model on all actions, pooled stats" if items[0][0].action == POOLED \
+                else "one model per action, per-action stats"
+            seed_note = f"; mean of seeds {seeds}, sd {summaries[list(metrics)].std(ddof=1).round(3).to_dict()}" \
+                if len(seeds) > 1 else f"; seed {seeds[0]}"
+            rows += summary_rows(dataset, protocol, METHOD, action, summaries.mean().to_dict(), t_out,
+                                 len(items[0][1].windows), metrics, note=f"{regime}; {note}{seed_note}")
+            zv = evaluate(eval_data(dataset, root, action), action, protocol, t_out, zero_velocity)
+            rows += summary_rows(dataset, protocol, "zero-velocity", action, zv.summary(), t_out,
+                                 len(zv.windows), metrics)
+    df = with_aggregates(rows)
+    for action in actions or ():
+        for dataset in {r.dataset for r in runs}:
+            if action not in avail.get(dataset, []):
+                df = pd.concat([df, pd.DataFrame([dict(
+                    dataset=dataset, protocol="srnn8", method=METHOD, action=action, metric=m,
+                    value=np.nan, t_out=t_out, n_windows=0,
+                    note=f"{action}: not evaluable (test files missing from the data folder)")
+                    for m in metrics])], ignore_index=True)
+    return attach_paper(df, table, PAPER_METHODS, real_data=not is_synthetic(root)), first
+
+
+def export_predictions(evals: dict, out_dir: str | Path, table: str) -> list[Path]:
+    """results/predictions/<table>/<dataset>_<action>.npz: raw exp-map predictions (float32)
+    with the ground truth, the observed frames and the window starts, for re-scoring."""
+    folder = Path(out_dir) / "predictions" / table
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for (run, action), ev in evals.items():
+        path = folder / f"{run.dataset}_{action}.npz"
+        np.savez_compressed(
+            path, prediction=ev.pred.astype(np.float32), ground_truth=ev.target.astype(np.float32),
+            observed=ev.observed.astype(np.float32), starts=ev.windows.starts,
+            sequences=np.array(["/".join(map(str, s)) for s in ev.windows.seqs]),
+            dataset=run.dataset, action=action, protocol=ev.windows.protocol)
+        paths.append(path)
+    return paths
+
+
+def rescore(path: str | Path) -> dict[str, float]:
+    """Score an exported predictions file with the library's metric (float64)."""
+    z = np.load(path)
+    spec = get_spec(str(z["dataset"]))
+    errors = euler_errors(z["prediction"].astype(np.float64), z["ground_truth"].astype(np.float64),
+                          spec.euler, observed=z["observed"].astype(np.float64))
+    return summarize(errors)
+
+
+def part_curves(runs: dict[str, RunConfig], root: str | Path, action: str, iteration: int,
+                device: str = "cpu") -> dict[str, dict[str, np.ndarray]]:
+    """Figure 2: per-part error curves on srnn8, one entry per labelled run."""
+    did = data_id(root)
+    out = {}
+    for label, run in runs.items():
+        data = eval_data(run.dataset, root, action)
+        predict = skelnet_predictor(load_model(run, did, iteration, device), device)
+        ev = evaluate(data, action, "srnn8", run.t_out, predict)
+        out[label] = ev.part_curves(get_partition(run.dataset, "five"))
+    return out
+
+
+def mean_abs_delta(df: pd.DataFrame, method: str = METHOD) -> float:
+    """Mean |ours - paper| over the actions that have both (aggregates excluded)."""
+    sel = df[(df["method"] == method) & ~df["action"].isin(["average", "std"])]
+    return float(sel["delta"].abs().mean())
+
+
+def training_logs(runs: list[RunConfig], root: str | Path) -> dict[str, pd.DataFrame]:
+    did = data_id(root)
+    out = {}
+    for run in runs:
+        path = run_dir(run, did) / "log.csv"
+        if path.is_file():
+            out[f"{run.dataset}/{run.action} T={run.t_out}"] = pd.read_csv(path)
+    return out
+
+
+def variant_table() -> pd.DataFrame:
+    """Every named SkelNet configuration with its parameter count on both datasets."""
+    from .models.skelnet import VARIANTS
+    rows = []
+    for name, cfg in VARIANTS.items():
+        counts = {d: StackedSkelNet(cfg, d, 1, [torch.Generator().manual_seed(0)]).n_parameters()
+                  for d in ("h36m", "cmu")}
+        rows.append({"variant": name, "partition": cfg.partition, "branch_dims": cfg.branch_dims,
+                     "activation": cfg.activation, "dropout": cfg.dropout, "final_act": cfg.final_act,
+                     "residual": cfg.residual, "long_prior": cfg.long_prior,
+                     "params_h36m": counts["h36m"], "params_cmu": counts["cmu"]})
+    return pd.DataFrame(rows).set_index("variant")

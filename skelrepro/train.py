@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from .data.dataset import MotionData, load
 from .data.specs import get_spec
@@ -195,19 +195,30 @@ def _json(run: RunConfig, data_id: str) -> str:
 
 
 def plan_groups(runs: list[RunConfig], jobs: int) -> list[list[RunConfig]]:
-    """Stack runs of one shape; split the costliest groups so ``jobs`` workers stay busy."""
+    """Stack runs of one shape; split big groups while that shortens the schedule on
+    ``jobs`` workers (longest group first, each to the least loaded worker)."""
     by_shape: dict = {}
     for r in runs:
         by_shape.setdefault((r.dataset, r.model, r.t_out, r.train), []).append(r)
-    groups = list(by_shape.values())
-    cost = lambda g: len(g) * g[0].t_out  # noqa: E731 - rollout length dominates
-    share = sum(cost(g) for g in groups) / max(jobs, 1)
-    while jobs > 1 and any(cost(g) > share and len(g) > 1 for g in groups):
-        big = max(groups, key=cost)
-        groups.remove(big)
-        half = (len(big) + 1) // 2
-        groups += [big[:half], big[half:]]
-    return sorted(groups, key=cost, reverse=True)
+    groups = sorted(by_shape.values(), key=_cost, reverse=True)
+    while jobs > 1 and len(groups[0]) > 1:
+        half = (len(groups[0]) + 1) // 2
+        split = sorted(groups[1:] + [groups[0][:half], groups[0][half:]], key=_cost, reverse=True)
+        if _makespan(split, jobs) >= _makespan(groups, jobs):
+            break
+        groups = split
+    return groups
+
+
+def _cost(group: list[RunConfig]) -> int:
+    return len(group) * group[0].t_out  # the rollout length dominates an iteration
+
+
+def _makespan(groups: list[list[RunConfig]], jobs: int) -> int:
+    load = [0] * jobs
+    for g in groups:
+        load[load.index(min(load))] += _cost(g)
+    return max(load)
 
 
 def _worker(args) -> None:

@@ -23,7 +23,7 @@ from .manifest import MANIFEST, git_blob_sha1
 from .specs import CMU, H36M, DatasetSpec
 
 FPS = 50
-VERSION = 1  # bump when the generated data change
+VERSION = 2  # bump when the generated data change
 
 # action -> {part: (amplitude in rad, frequency in Hz)}; unlisted parts jitter only.
 H36M_MOTION = {
@@ -55,8 +55,12 @@ def _sequence(spec: DatasetSpec, motion: dict, rng: np.random.RandomState, n: in
             a, f = motion[name]
             amp[list(idx)] = a * rng.uniform(0.7, 1.0, len(idx))
             freq[list(idx)] = f
-    phase = rng.uniform(0, 2 * np.pi, len(used))
-    drift = np.cumsum(rng.normal(0, 0.004, (n, len(used))), axis=0)
+    # One phase per part, dims of a part a quarter cycle apart: the pose then tells where
+    # in its cycle each part is, so the next pose is predictable from the current one.
+    phase = np.zeros(len(used))
+    for idx in part.groups:
+        phase[list(idx)] = rng.uniform(0, 2 * np.pi) + np.arange(len(idx)) * np.pi / 2
+    drift = np.cumsum(rng.normal(0, 0.0005, (n, len(used))), axis=0)
     values = base + amp * np.sin(2 * np.pi * freq * speed * t[:, None] + phase) + drift
     values[:, :3] *= 100.0  # root translation in millimetre-like units
     frames[:, used] = values

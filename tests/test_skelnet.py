@@ -1,0 +1,128 @@
+"""SkelNet: the model family, stacked training, determinism, resume, predictions export."""
+import dataclasses
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from skelrepro import experiments as ex
+from skelrepro.data.manifest import data_id
+from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
+from skelrepro.runs import RunConfig, TrainConfig, snapshot_path
+from skelrepro.train import _step, plan_groups, train_group
+
+
+def make(variant, dataset="h36m", k=1, seed=0):
+    gens = [torch.Generator().manual_seed(seed + i) for i in range(k)]
+    return StackedSkelNet(VARIANTS[variant], dataset, k, gens)
+
+
+@pytest.mark.parametrize("variant,dataset,params", [
+    ("skelnet", "h36m", 371_766), ("paper_widths", "h36m", 103_990),
+    ("long_prior", "h36m", 1_595_702), ("skelnet", "cmu", 384_070),
+])
+def test_parameter_counts_match_protocol(variant, dataset, params):
+    assert make(variant, dataset).n_parameters() == params
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_every_variant_rolls_out(variant):
+    model = make(variant, k=2).eval()
+    out = model.rollout(torch.randn(2, 3, 50, 54), 7)
+    assert out.shape == (2, 3, 7, 54) and torch.isfinite(out).all()
+
+
+def test_residual_and_branch_structure():
+    model = make("skelnet").eval()
+    x = torch.randn(1, 4, 50, 54)
+    with torch.no_grad():
+        model.ws.zero_(); model.bs.zero_()
+        assert torch.equal(model.rollout(x, 3)[0, :, 0], x[0, :, -1])  # zero update -> copy (+ x)
+    model = make("skelnet")
+    tc = TrainConfig(lr=0.5)
+    for _ in range(3):
+        _step(model, torch.randn(1, 16, 50, 54), torch.randn(1, 16, 5, 54), tc)
+    assert torch.all(model.w1[0][model.mask1 == 0] == 0)  # branches never see other parts' dims
+
+
+def test_per_model_gradient_clip():
+    model = make("skelnet", k=2)
+    before = [p.detach().clone() for p in model.parameters()]
+    target = torch.randn(2, 16, 5, 54) * torch.tensor([100.0, 0.01])[:, None, None, None]
+    _step(model, torch.zeros(2, 16, 50, 54), target, TrainConfig(lr=1.0, clip=5.0, l2=0.0))
+    step = [float(sum(((p.detach() - b).reshape(2, -1)[k] ** 2).sum()
+                      for p, b in zip(model.parameters(), before)) ** 0.5) for k in range(2)]
+    assert step[0] == pytest.approx(5.0, rel=1e-4)  # the big gradient is clipped to norm 5
+    assert step[1] < 5.0
+
+
+def test_stacking_is_invisible_and_resume_is_exact(synthetic_root, tmp_path):
+    did = data_id(synthetic_root)
+    runs = [RunConfig("h36m", "walking", 10), RunConfig("h36m", "eating", 10, seed=1)]
+
+    def weights(cache, run):
+        return torch.load(snapshot_path(run, did, 12, cache))["state"]
+
+    train_group(runs, synthetic_root, did, 12, cache=tmp_path / "a", checkpoint_every=4, progress=False)
+    train_group(runs[1:], synthetic_root, did, 12, cache=tmp_path / "b", checkpoint_every=4, progress=False)
+    train_group(runs, synthetic_root, did, 12, cache=tmp_path / "c", checkpoint_every=4,
+                stop_after=10, progress=False)  # "killed" after 10: last checkpoint at 8
+    assert not snapshot_path(runs[1], did, 12, tmp_path / "c").exists()
+    train_group(runs, synthetic_root, did, 12, cache=tmp_path / "c", checkpoint_every=4, progress=False)
+    a, b, c = (weights(tmp_path / x, runs[1]) for x in "abc")
+    for key in a:
+        assert torch.equal(a[key], b[key]), key  # trained alone == trained stacked
+        assert torch.equal(a[key], c[key]), key  # resumed == uninterrupted
+    other = weights(tmp_path / "a", runs[0])
+    assert not torch.equal(other["w2"], a["w2"])
+    log = pd.read_csv(tmp_path / "a" / "runs" / runs[0].key(did) / "log.csv")
+    assert log["iteration"].iloc[0] == 1
+
+
+def test_sgd_step_learns_each_models_own_target():
+    """Two stacked models, two constant-velocity worlds: each loss falls, each on its own."""
+    torch.manual_seed(0)
+    model = make("no_dropout", k=2)  # dropout noise would hide the trend in a short test
+    seed = torch.randn(2, 16, 50, 54) * 0.3
+    velocity = torch.tensor([0.05, -0.05])[:, None, None, None, None]
+    target = seed[:, :, -1:, :] + velocity[:, 0] * torch.arange(1, 6)[None, None, :, None]
+    first = _step(model, seed, target, TrainConfig())[1]
+    for _ in range(300):
+        last = _step(model, seed, target, TrainConfig())[1]
+    assert torch.all(last < 0.7 * first), (first, last)
+
+
+def test_plan_groups_balances_jobs():
+    runs = [RunConfig("h36m", a, 25) for a in "abcdefghijk"] + [RunConfig("h36m", "x", 10)]
+    groups = plan_groups(runs, 2)
+    assert sorted(len(g) for g in groups) == [1, 5, 6]
+    assert all(len({(r.t_out, r.variant) for r in g}) == 1 for g in groups)
+
+
+def test_run_key_covers_the_configuration():
+    base = RunConfig("h36m", "walking", 25)
+    variants = [dataclasses.replace(base, seed=1), dataclasses.replace(base, t_out=10),
+                dataclasses.replace(base, variant="no_branches"),
+                dataclasses.replace(base, noise_std=0.1), dataclasses.replace(base, train=TrainConfig(lr=0.02))]
+    keys = {base.key("d")} | {v.key("d") for v in variants}
+    assert len(keys) == 6 and base.key("d") != base.key("other-data")
+
+
+def test_exported_predictions_rescore_to_the_table(synthetic_root, tmp_path, monkeypatch):
+    monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
+    did = data_id(synthetic_root)
+    avail = ex.available(synthetic_root)
+    runs = [RunConfig("h36m", "smoking", 25), ex.skelnet_runs(avail, (0,))[4]]  # + the CMU pooled run
+    assert runs[1].dataset == "cmu"
+    from skelrepro.train import train_runs
+    train_runs(runs, synthetic_root, did, 8, progress=False)
+    table, evals = ex.skelnet_table("table1a", runs, synthetic_root, avail, 8, ("srnn8",), ("MoF25",))
+    paths = ex.export_predictions(evals, tmp_path / "out", "table1a")
+    assert len(paths) == 1 + len(avail["cmu"])
+    for path in paths:
+        z = np.load(path)
+        assert z["prediction"].dtype == np.float32 and z["prediction"].shape[:2] == (8, 25)
+        row = table[(table.method == ex.METHOD) & (table.action == str(z["action"]))
+                    & (table.dataset == str(z["dataset"]))]
+        assert ex.rescore(path)["MoF25"] == pytest.approx(row["value"].iloc[0], abs=1e-5)
