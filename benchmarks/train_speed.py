@@ -1,0 +1,91 @@
+"""ms per model-iteration of SkelNet training, measured side by side in one run.
+
+    python benchmarks/train_speed.py [--t-out 25] [--seconds 5]
+
+Compares (1 torch thread, batch 16, code widths 128-256-128, long-term rollout):
+  naive    a textbook port (five nn.Sequential branches, autograd, torch.optim.SGD),
+           one model after another;
+  K=1      the library's stacked trainer step with one model;
+  K=15     the library's stacked trainer step with fifteen models at once.
+The machine is noisy: the three are interleaved round-robin and the median is reported.
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import torch
+from torch import nn
+
+from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
+from skelrepro.parts import get_partition
+from skelrepro.runs import TrainConfig
+from skelrepro.train import _step, set_threads
+
+
+class NaiveSkelNet(nn.Module):
+    def __init__(self, dims=(128, 256, 128)):
+        super().__init__()
+        groups = get_partition("h36m", "five").groups
+        self.groups = [list(g) for g in groups]
+        h1, h2, h3 = dims
+        act = lambda: nn.Sequential(nn.LeakyReLU(0.2), nn.Dropout(0.2))  # noqa: E731
+        self.branches = nn.ModuleList(
+            nn.Sequential(nn.Linear(len(g), h1), act(), nn.Linear(h1, h2), act(), nn.Linear(h2, h3), act())
+            for g in groups)
+        self.shared = nn.Sequential(nn.Linear(len(groups) * h3, 54), act())
+
+    def forward(self, x):
+        return x + self.shared(torch.cat([b(x[:, g]) for b, g in zip(self.branches, self.groups)], -1))
+
+
+def naive_iteration(model, opt, x, target):
+    opt.zero_grad()
+    preds, cur = [], x
+    for _ in range(target.shape[1]):
+        cur = model(cur)
+        preds.append(cur)
+    loss = (torch.stack(preds, 1) - target).pow(2).mean()
+    loss = loss + 0.001 * 0.5 * sum(p.pow(2).sum() for p in model.parameters())
+    loss.backward()
+    nn.utils.clip_grad_norm_(model.parameters(), 5.0)
+    opt.step()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--t-out", type=int, default=25)
+    parser.add_argument("--seconds", type=float, default=5.0, help="per case and round")
+    parser.add_argument("--rounds", type=int, default=3)
+    args = parser.parse_args()
+    set_threads(1)
+    t, b, tc = args.t_out, 16, TrainConfig()
+    naive = NaiveSkelNet()
+    opt = torch.optim.SGD(naive.parameters(), lr=0.01)
+    stacked = {k: StackedSkelNet(VARIANTS["skelnet"], "h36m", k,
+                                 [torch.Generator().manual_seed(i) for i in range(k)]) for k in (1, 15)}
+    cases = {
+        "naive": (1, lambda: naive_iteration(naive, opt, torch.randn(b, 54), torch.randn(b, t, 54))),
+        "K=1": (1, lambda: _step(stacked[1], torch.randn(1, b, 50, 54), torch.randn(1, b, t, 54), tc)),
+        "K=15": (15, lambda: _step(stacked[15], torch.randn(15, b, 50, 54), torch.randn(15, b, t, 54), tc)),
+    }
+    samples = {name: [] for name in cases}
+    for _ in range(args.rounds):
+        for name, (k, fn) in cases.items():
+            fn()  # warm-up
+            n, start = 0, time.perf_counter()
+            while time.perf_counter() - start < args.seconds:
+                fn()
+                n += 1
+            samples[name].append((time.perf_counter() - start) / n * 1000 / k)
+    med = {name: statistics.median(v) for name, v in samples.items()}
+    print(f"T_out={t}, batch {b}, 1 thread, median of {args.rounds} interleaved rounds")
+    for name, ms in med.items():
+        print(f"  {name:>6}: {ms:7.2f} ms per model-iteration   (rounds: "
+              + ", ".join(f"{s:.1f}" for s in samples[name]) + ")")
+    print(f"  speed-up naive / K=15: {med['naive'] / med['K=15']:.2f}x;  K=1 / K=15: {med['K=1'] / med['K=15']:.2f}x")
+
+
+if __name__ == "__main__":
+    main()
