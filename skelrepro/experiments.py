@@ -62,18 +62,25 @@ SHORT_METRICS = ("80ms", "160ms", "240ms", "320ms", "400ms", "MoF10")
 LONG_METRICS = ("560ms", "1000ms", "MoF25")
 
 
-def eval_data(dataset: str, root: str | Path, action: str):
-    """The data an action is evaluated with: H3.6M per-action statistics (the official
-    regime), CMU pooled statistics (Li et al.). Cached per process."""
-    return _eval_data(dataset, str(root), action)
+def eval_data(dataset: str, root: str | Path, action: str, pooled: bool | None = None):
+    """The data an action is evaluated with. By default the regime of our SkelNet tables:
+    H3.6M per-action statistics (the official code), CMU pooled statistics (Li et al.).
+    Cached per process."""
+    return _eval_data(dataset, str(root), action, dataset == "cmu" if pooled is None else pooled)
 
 
 @lru_cache(maxsize=64)
-def _eval_data(dataset: str, root: str, action: str):
+def _eval_data(dataset: str, root: str, action: str, pooled: bool):
     spec = get_spec(dataset)
-    if dataset == "cmu":
+    if pooled:
         return load(spec, root, evaluable_actions(spec, root), stats="pooled")
     return load(spec, root, action, stats="per_action")
+
+
+def run_eval_data(run: RunConfig, root: str | Path, action: str):
+    """Test data normalized with the statistics ``run`` was trained with."""
+    return eval_data(run.dataset, root, action,
+                     pooled=run.action == POOLED or run.stats == "pooled")
 
 
 def zero_velocity_table(root: str | Path, avail: dict[str, list[str]],
@@ -134,7 +141,7 @@ def evaluate_runs(runs: list[RunConfig], root: str | Path, avail: dict[str, list
     for run in runs:
         predict = skelnet_predictor(load_model(run, did, iteration, device), device)
         for action in run_actions(run, avail):
-            data = eval_data(run.dataset, root, action)
+            data = run_eval_data(run, root, action)
             out[(run, action)] = evaluate(data, action, protocol, run.t_out, predict, run.noise_std)
     return out
 
@@ -215,7 +222,7 @@ def part_curves(runs: dict[str, RunConfig], root: str | Path, action: str, itera
     did = data_id(root)
     out = {}
     for label, run in runs.items():
-        data = eval_data(run.dataset, root, action)
+        data = run_eval_data(run, root, action)
         predict = skelnet_predictor(load_model(run, did, iteration, device), device)
         ev = evaluate(data, action, "srnn8", run.t_out, predict)
         out[label] = ev.part_curves(get_partition(run.dataset, "five"))

@@ -1,5 +1,6 @@
 """SkelNet: the model family, stacked training, determinism, resume, predictions export."""
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -126,3 +127,21 @@ def test_exported_predictions_rescore_to_the_table(synthetic_root, tmp_path, mon
         row = table[(table.method == ex.METHOD) & (table.action == str(z["action"]))
                     & (table.dataset == str(z["dataset"]))]
         assert ex.rescore(path)["MoF25"] == pytest.approx(row["value"].iloc[0], abs=1e-5)
+
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
+
+
+@pytest.mark.parametrize("table,metric", [("table1a", "MoF25"), ("table1b", "MoF10")])
+def test_committed_predictions_rescore_to_committed_tables(table, metric):
+    folder = RESULTS / "predictions" / table
+    if not folder.is_dir():
+        pytest.skip(f"{folder} not generated yet (python -m skelrepro.reproduce --profile cpu ...)")
+    df = pd.read_csv(RESULTS / "tables" / f"{table}.csv")
+    ours = df[(df.method == ex.METHOD) & (df.protocol == "srnn8") & (df.metric == metric)]
+    paths = sorted(folder.glob("*.npz"))
+    assert paths
+    for path in paths:
+        z = np.load(path)
+        row = ours[(ours.dataset == str(z["dataset"])) & (ours.action == str(z["action"]))]
+        assert ex.rescore(path)[metric] == pytest.approx(row["value"].iloc[0], abs=1e-5), path.name
