@@ -10,6 +10,7 @@ iterations.
 from __future__ import annotations
 
 import csv
+import json
 import os
 import zlib
 from concurrent.futures import ProcessPoolExecutor
@@ -44,9 +45,7 @@ def load_for_run(run: RunConfig, root: str | Path, require_test: bool = False) -
     spec = get_spec(run.dataset)
     actions = spec.actions if run.action == POOLED else (run.action,)
     stats = "pooled" if run.action == POOLED else run.stats
-    if run.action == POOLED:
-        return load(spec, root, actions, stats, require_test=False)
-    return load(spec, root, actions, stats, require_test=require_test)
+    return load(spec, root, actions, stats, require_test=require_test and run.action != POOLED)
 
 
 @dataclass
@@ -123,7 +122,7 @@ def train_group(
         obs = torch.as_tensor(observed, dtype=torch.float32, device=device)
         target = torch.as_tensor(batch[:, :, SOURCE_LEN:], dtype=torch.float32, device=device)
         loss_k, mse_k = _step(model, obs, target, tc)
-        if (it + 1) % LOG_EVERY == 0 or it == start:
+        if (it + 1) % LOG_EVERY == 0 or it == 0:
             for m, loss, mse in zip(members, loss_k.tolist(), mse_k.tolist()):
                 m.log.append({"iteration": it + 1, "loss": loss, "mse": mse})
             bar.set_postfix(mse=f"{float(mse_k.mean()):.4f}")
@@ -149,7 +148,7 @@ def _step(model: StackedSkelNet, obs, target, tc) -> tuple[torch.Tensor, torch.T
     loss = mse + tc.l2 * 0.5 * model.per_model_sq_norm()
     loss.sum().backward()
     with torch.no_grad():
-        params = [p for p in model.parameters()]
+        params = list(model.parameters())
         sq = sum(p.grad.reshape(model.k, -1).pow(2).sum(dim=1) for p in params)
         scale = tc.clip / torch.clamp(sq.sqrt(), min=tc.clip)  # per-model global-norm clip
         for p in params:
@@ -190,7 +189,6 @@ def _write_log(member: _Member, path: Path) -> None:
 
 
 def _json(run: RunConfig, data_id: str) -> str:
-    import json
     return json.dumps({"key": run.key(data_id), "data_id": data_id, **run.describe()}, indent=2)
 
 

@@ -77,8 +77,9 @@ def test_stacking_is_invisible_and_resume_is_exact(synthetic_root, tmp_path):
         assert torch.equal(a[key], c[key]), key  # resumed == uninterrupted
     other = weights(tmp_path / "a", runs[0])
     assert not torch.equal(other["w2"], a["w2"])
-    log = pd.read_csv(tmp_path / "a" / "runs" / runs[0].key(did) / "log.csv")
-    assert log["iteration"].iloc[0] == 1
+    logs = [pd.read_csv(tmp_path / x / "runs" / runs[0].key(did) / "log.csv") for x in "ac"]
+    assert logs[0]["iteration"].iloc[0] == 1
+    pd.testing.assert_frame_equal(logs[0], logs[1])  # the resumed run's training curve too
 
 
 def test_sgd_step_learns_each_models_own_target():
