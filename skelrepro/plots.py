@@ -151,3 +151,25 @@ def save(fig: plt.Figure, out_dir: str | Path, name: str) -> Path:
     path = folder / f"{name}.png"
     fig.savefig(path, dpi=120, bbox_inches="tight")
     return path
+
+
+def plot_prediction(observed: np.ndarray, target: np.ndarray, pred: np.ndarray, dataset: str,
+                    every: int = 3, context: int = 6, title: str = "") -> plt.Figure:
+    """Two rows of poses: ground truth and prediction, after the last ``context`` observed
+    frames (grey). All arrays raw exp-map frames of one window."""
+    skeleton = SKELETONS[dataset]
+    rows = {"ground truth": target, "prediction": pred}
+    obs = forward_kinematics(observed[-context::every], skeleton)
+    futures = {name: forward_kinematics(f[every - 1::every], skeleton) for name, f in rows.items()}
+    width = np.ptp(np.concatenate([obs, *futures.values()])[..., 0]) * 0.9 + 1e-9
+    fig, axes = plt.subplots(2, 1, figsize=(12, 4.6), sharex=True)
+    for ax, (name, fut) in zip(axes, futures.items()):
+        for i, p in enumerate(obs):
+            draw_pose(ax, p, skeleton, color="#999999", shift=i * width, lw=1.2)
+        for i, p in enumerate(fut):
+            draw_pose(ax, p, skeleton, color="#d62728" if name == "prediction" else "#333333",
+                      shift=(len(obs) + i) * width, lw=1.5)
+        ax.set_title(f"{name} (grey: observed; then every {every * 40} ms)", fontsize=9, loc="left")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig

@@ -23,7 +23,7 @@ from .manifest import MANIFEST, git_blob_sha1
 from .specs import CMU, H36M, DatasetSpec
 
 FPS = 50
-VERSION = 2  # bump when the generated data change
+VERSION = 3  # bump when the generated data change
 
 # action -> {part: (amplitude in rad, frequency in Hz)}; unlisted parts jitter only.
 H36M_MOTION = {
@@ -55,6 +55,7 @@ def _sequence(spec: DatasetSpec, motion: dict, rng: np.random.RandomState, n: in
             a, f = motion[name]
             amp[list(idx)] = a * rng.uniform(0.7, 1.0, len(idx))
             freq[list(idx)] = f
+    amp[:6] = 0.03  # the global dims (root translation, rotation) only jitter
     # One phase per part, dims of a part a quarter cycle apart: the pose then tells where
     # in its cycle each part is, so the next pose is predictable from the current one.
     phase = np.zeros(len(used))
