@@ -156,38 +156,42 @@ def skelnet_table(table: str, runs: list[RunConfig], root: str | Path,
     Actions listed in ``actions`` but not evaluable get a row saying so.
     """
     rows, first = [], {}
-    t_out = runs[0].t_out
-    note = f"{iteration} iterations, model at the end of the budget (no test-set selection)"
     for protocol in protocols:
         evals = evaluate_runs(runs, root, avail, iteration, protocol, device)
         if protocol == "srnn8":
             first = {k: v for k, v in evals.items() if k[0].seed == runs[0].seed}
-        per_action: dict = {}
+        by_action: dict = {}
         for (run, action), ev in evals.items():
             if actions is None or action in actions:
-                per_action.setdefault((run.dataset, action), []).append((run, ev))
-        for (dataset, action), items in per_action.items():
-            summaries = pd.DataFrame([ev.summary() for _, ev in items])
-            seeds = sorted(r.seed for r, _ in items)
-            regime = "one model on all actions, pooled stats" if items[0][0].action == POOLED \
-                else "one model per action, per-action stats"
-            seed_note = f"; mean of seeds {seeds}, sd {summaries[list(metrics)].std(ddof=1).round(3).to_dict()}" \
-                if len(seeds) > 1 else f"; seed {seeds[0]}"
-            rows += summary_rows(dataset, protocol, METHOD, action, summaries.mean().to_dict(), t_out,
-                                 len(items[0][1].windows), metrics, note=f"{regime}; {note}{seed_note}")
-            zv = evaluate(eval_data(dataset, root, action), action, protocol, t_out, zero_velocity)
-            rows += summary_rows(dataset, protocol, "zero-velocity", action, zv.summary(), t_out,
-                                 len(zv.windows), metrics)
-    df = with_aggregates(rows)
+                by_action.setdefault((run.dataset, action), []).append((run, ev))
+        for (dataset, action), items in by_action.items():
+            rows += _skelnet_rows(dataset, protocol, action, items, metrics, iteration)
+            zv = evaluate(eval_data(dataset, root, action), action, protocol, runs[0].t_out, zero_velocity)
+            rows += summary_rows(dataset, protocol, "zero-velocity", action, zv.summary(),
+                                 runs[0].t_out, len(zv.windows), metrics)
     for action in actions or ():
-        for dataset in {r.dataset for r in runs}:
+        for dataset in sorted({r.dataset for r in runs}):
             if action not in avail.get(dataset, []):
-                df = pd.concat([df, pd.DataFrame([dict(
-                    dataset=dataset, protocol="srnn8", method=METHOD, action=action, metric=m,
-                    value=np.nan, t_out=t_out, n_windows=0,
-                    note=f"{action}: not evaluable (test files missing from the data folder)")
-                    for m in metrics])], ignore_index=True)
-    return attach_paper(df, table, PAPER_METHODS, real_data=not is_synthetic(root)), first
+                rows += [dict(dataset=dataset, protocol="srnn8", method=METHOD, action=action,
+                              metric=m, value=np.nan, t_out=runs[0].t_out, n_windows=0,
+                              note=f"{action}: not evaluable (test files missing from the data folder)")
+                         for m in metrics]
+    return attach_paper(with_aggregates(rows), table, PAPER_METHODS, real_data=not is_synthetic(root)), first
+
+
+def _skelnet_rows(dataset, protocol, action, items, metrics, iteration) -> list[dict]:
+    """One action's rows: the mean over the seeds' evaluations, with how they were made."""
+    summaries = pd.DataFrame([ev.summary() for _, ev in items])[list(metrics)]
+    run, ev = items[0]
+    seeds = sorted(r.seed for r, _ in items)
+    regime = ("one model on all actions, pooled stats" if run.action == POOLED
+              else "one model per action, per-action stats")
+    spread = (f"mean of seeds {seeds}, seed sd " + ", ".join(f"{m} {v:.3f}" for m, v in
+                                                           summaries.std(ddof=1).items())
+              if len(seeds) > 1 else f"seed {seeds[0]}")
+    note = f"{regime}; {iteration} iterations, last model (no test-set selection); {spread}"
+    return summary_rows(dataset, protocol, METHOD, action, summaries.mean().to_dict(), run.t_out,
+                        len(ev.windows), metrics, note=note)
 
 
 def export_predictions(evals: dict, out_dir: str | Path, table: str) -> list[Path]:

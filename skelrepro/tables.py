@@ -32,7 +32,7 @@ def with_aggregates(rows: list[dict]) -> pd.DataFrame:
     df = pd.DataFrame(rows)
     extra = []
     for key, grp in df.groupby(["dataset", "protocol", "method", "metric", "t_out"], sort=False):
-        grp = grp[~grp["action"].isin(AGGREGATES)]
+        grp = grp[~grp["action"].isin(AGGREGATES) & grp["value"].notna()]
         if len(grp) < 2:
             continue
         mean, std = table_aggregate(grp["value"].tolist())
@@ -48,15 +48,26 @@ def attach_paper(df: pd.DataFrame, table: str, methods: dict[str, str],
     """Fill ``paper``/``delta`` from paper.py; ``methods`` maps our method name to the paper's.
 
     Only the srnn8 protocol on the real data is comparable to the papers (256-window rows
-    and synthetic data get none).
+    and synthetic data get none). For ``average``/``std`` the paper column is recomputed
+    over the same actions as ours (the paper averages over all of them; we may have fewer).
     """
     df = df.copy()
+
     def published(row):
         if not real_data or row["protocol"] != "srnn8" or row["method"] not in methods:
             return np.nan
         v = paper_numbers.lookup(table, row["dataset"], methods[row["method"]], row["action"], row["metric"])
         return np.nan if v is None else v
-    df["paper"] = df.apply(published, axis=1) if len(df) else []
+
+    df["paper"] = [np.nan if r["action"] in AGGREGATES else published(r) for _, r in df.iterrows()]
+    keys = ["dataset", "protocol", "method", "metric", "t_out"]
+    for key, grp in df.groupby(keys, sort=False):
+        actions = grp[~grp["action"].isin(AGGREGATES) & grp["value"].notna()]
+        if len(actions) < 2 or actions["paper"].isna().any():
+            continue
+        mean, std = table_aggregate(actions["paper"].tolist())
+        for name, v in (("average", mean), ("std", std)):
+            df.loc[grp.index[grp["action"] == name], "paper"] = v
     df["delta"] = df["value"] - df["paper"]
     for col in COLUMNS:
         if col not in df:
