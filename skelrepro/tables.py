@@ -99,7 +99,9 @@ def to_markdown(df: pd.DataFrame, title: str) -> str:
             out.append(f"| {action} | " + " | ".join(cells) + " |")
         notes = sorted({n for n in grp["note"] if n and not n.startswith("over ")})
         out += [""] + [f"Note: {n}" for n in notes] + ([""] if notes else [])
-    out.append("Values: ours (paper). Radians, Euler-angle error.")
+    out.append("Values: ours (paper), Euler-angle error in radians; the paper column only for "
+               "srnn8 on the real data. average/std: over the actions listed (sample std); their "
+               "paper values are recomputed over the same actions.")
     return "\n".join(out) + "\n"
 
 
