@@ -63,9 +63,11 @@ def evaluate(
     t_out: int,
     predict: Predictor,
     noise_std: float = 0.0,
+    span: int | None = None,
 ) -> Evaluation:
-    """Score ``predict`` on ``action``'s test windows of ``protocol`` at horizon ``t_out``."""
-    windows = test_windows(data, action, protocol, t_out)
+    """Score ``predict`` on ``action``'s test windows of ``protocol`` at horizon ``t_out``
+    (``span``: see protocol.test_windows)."""
+    windows = test_windows(data, action, protocol, t_out, span)
     norm = data.normalize(window_frames(data, windows))
     observed = norm[:, :SOURCE_LEN].copy()
     if noise_std:

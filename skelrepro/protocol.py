@@ -53,8 +53,14 @@ def srnn_starts(lengths: list[int], n: int, low: int, span: int) -> tuple[list[i
     return which, starts
 
 
-def test_windows(data: MotionData, action: str, protocol: str, t_out: int) -> Windows:
-    """The named test windows of ``action`` for horizon ``t_out`` (10 or 25 frames)."""
+def test_windows(data: MotionData, action: str, protocol: str, t_out: int,
+                 span: int | None = None) -> Windows:
+    """The named test windows of ``action`` for horizon ``t_out`` (10 or 25 frames).
+
+    ``span`` overrides the frames a draw reserves after its start: 150 for H3.6M, 50 + t_out
+    for CMU by default; ``span=75`` gives CMU short-term windows drawn like the long-term
+    ones (PROTOCOL §9 #22).
+    """
     if protocol not in PROTOCOLS:
         raise DataError(f"unknown protocol {protocol!r}; known: {', '.join(PROTOCOLS)}")
     spec = data.spec
@@ -63,7 +69,10 @@ def test_windows(data: MotionData, action: str, protocol: str, t_out: int) -> Wi
     if absent:
         raise DataError(f"{spec.title} '{action}': test sequence(s) {absent} not loaded")
     lengths = [len(data.test[s]) for s in seqs]
-    span = SOURCE_LEN + t_out if spec.test_bound_depends_on_horizon else H36M_TEST_SPAN
+    if span is None:
+        span = SOURCE_LEN + t_out if spec.test_bound_depends_on_horizon else H36M_TEST_SPAN
+    if span < SOURCE_LEN + t_out:
+        raise DataError(f"span {span} is shorter than a window ({SOURCE_LEN + t_out} frames)")
     low = spec.test_start_low
     for seq, n in zip(seqs, lengths):
         if n - span <= low:

@@ -41,6 +41,16 @@ def test_protocol_names(synthetic_root):
         windows_of(data, "walking", "srnn16", 10)
 
 
+def test_cmu_short_term_windows_can_be_drawn_like_long_term(synthetic_root):
+    data = load(CMU, synthetic_root, "running")
+    short, long = (windows_of(data, "running", "srnn8", t) for t in (10, 25))
+    as_long = windows_of(data, "running", "srnn8", 10, span=75)
+    assert as_long.starts.tolist() == long.starts.tolist()
+    assert short.starts.tolist() != long.starts.tolist()
+    with pytest.raises(DataError, match="shorter than a window"):
+        windows_of(data, "running", "srnn8", 25, span=60)
+
+
 def test_short_and_long_h36m_windows_coincide(synthetic_root):
     data = load(H36M, synthetic_root, "eating")
     assert (windows_of(data, "eating", "srnn8", 10).starts
