@@ -5,10 +5,13 @@ One step maps the current pose x (normalized used dims) to the next one:
     branch g:  FC -> act -> drop, three times, on the dims of body part g
     shared:    concat(branches [, long prior]) -> FC to the pose -> act -> drop -> + x
 
-Stacking K models (one per action, seed or variant of the same shape) turns the small
-matmuls into batched ones (``bmm``), much cheaper per model than a Python loop on a CPU
-(TOOLING §5). The five branches are batched too: layer 1 is one dense matmul whose weight
-is kept zero outside the block structure, layers 2-3 are bmm over (K * branches).
+K models of one shape (one per action, seed or variant) share one set of stacked tensors,
+and the five branches are batched too: layer 1 is one dense matmul whose weight is kept
+zero outside the block structure, layers 2-3 are ``bmm`` over (K * branches). At the code's
+widths the branch batching is what saves time (about 1.6x over a textbook port with five
+``nn.Sequential`` branches); once the matmuls are compute-bound, stacking more models
+barely lowers the cost per model (benchmarks/train_speed.py), but one process then trains
+many runs with one data pipeline and one checkpoint.
 
 The layer-1 block structure is kept by masking w1's gradient (a hook), so the forward
 needs no mask multiply.
