@@ -261,3 +261,26 @@ def variant_table() -> pd.DataFrame:
                      "residual": cfg.residual, "long_prior": cfg.long_prior,
                      "params_h36m": counts["h36m"], "params_cmu": counts["cmu"]})
     return pd.DataFrame(rows).set_index("variant")
+
+
+SELECTED = "SkelNet (test-set selection)"
+
+
+def test_selection_table(table: str, runs: list[RunConfig], root: str | Path,
+                         avail: dict[str, list[str]], snapshots: tuple[int, ...], metric: str,
+                         device: str = "cpu") -> pd.DataFrame:
+    """The official code's practice, for comparison only: per action, the snapshot with the
+    lowest srnn8 error. It selects on the test set, so it is never a headline number."""
+    rows = []
+    best: dict = {}
+    for it in snapshots:
+        for (run, action), ev in evaluate_runs(runs, root, avail, it, "srnn8", device).items():
+            value = ev.summary()[metric]
+            if (run.dataset, action) not in best or value < best[(run.dataset, action)][0]:
+                best[(run.dataset, action)] = (value, it, len(ev.windows))
+    for (dataset, action), (value, it, n) in best.items():
+        rows += summary_rows(dataset, "srnn8", SELECTED, action, {metric: value}, runs[0].t_out, n,
+                             (metric,), note=f"best of snapshots {list(snapshots)} on the TEST set: "
+                                             f"iteration {it} (optimistic, not a result)")
+    return attach_paper(with_aggregates(rows), table, {SELECTED: "SkelNet"},
+                        real_data=not is_synthetic(root))

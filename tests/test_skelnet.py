@@ -146,3 +146,18 @@ def test_committed_predictions_rescore_to_committed_tables(table, metric):
         z = np.load(path)
         row = ours[(ours.dataset == str(z["dataset"])) & (ours.action == str(z["action"]))]
         assert ex.rescore(path)[metric] == pytest.approx(row["value"].iloc[0], abs=1e-5), path.name
+
+
+def test_test_set_selection_is_the_minimum_and_labelled(synthetic_root, tmp_path, monkeypatch):
+    monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
+    did = data_id(synthetic_root)
+    avail = ex.available(synthetic_root)
+    runs = [RunConfig("h36m", "eating", 10)]
+    from skelrepro.train import train_runs
+    train_runs(runs, synthetic_root, did, 8, snapshots=(4,), progress=False)
+    values = [ex.skelnet_table("table1b", runs, synthetic_root, avail, it, ("srnn8",), ("MoF10",))[0]
+              .query("method == @ex.METHOD and action == 'eating'")["value"].iloc[0] for it in (4, 8)]
+    sel = ex.test_selection_table("table1b", runs, synthetic_root, avail, (4, 8), "MoF10")
+    row = sel[sel.action == "eating"].iloc[0]
+    assert row["value"] == pytest.approx(min(values)) and row["method"] == ex.SELECTED
+    assert "TEST set" in row["note"]
