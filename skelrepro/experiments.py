@@ -13,7 +13,7 @@ import pandas as pd
 import torch
 
 from .baselines import zero_velocity
-from .data.check import evaluable_actions
+from .data.check import evaluable_actions, trainable_actions
 from .data.dataset import load
 from .data.io import DataError
 from .data.specs import CMU, H36M, get_spec
@@ -40,12 +40,14 @@ def available(root: str | Path) -> dict[str, list[str]]:
     return out
 
 
-def skelnet_runs(avail: dict[str, list[str]], seeds: tuple[int, ...]) -> list[RunConfig]:
+def skelnet_runs(avail: dict[str, list[str]], seeds: tuple[int, ...],
+                 cmu_per_action: tuple[str, ...] = ()) -> list[RunConfig]:
     """Every run of the SkelNet tables (1a, 1b, 2) and Figure 2.
 
     H3.6M: one model per evaluable action with that action's statistics (the official
     regime). CMU: one model on all eight actions with pooled statistics (Li et al.'s
-    regime; the only way washwindow, which has no training file here, can be evaluated).
+    regime; the only way washwindow, which has no training file here, can be evaluated),
+    plus per-action CMU models for ``cmu_per_action`` (a second, labelled row).
     """
     runs: list[RunConfig] = []
     for seed in seeds:
@@ -53,6 +55,7 @@ def skelnet_runs(avail: dict[str, list[str]], seeds: tuple[int, ...]) -> list[Ru
             runs += [RunConfig("h36m", a, t_out, seed=seed) for a in avail.get("h36m", [])]
             if avail.get("cmu"):
                 runs.append(RunConfig("cmu", POOLED, t_out, stats="pooled", seed=seed))
+            runs += [RunConfig("cmu", a, t_out, seed=seed) for a in cmu_per_action]
         if "eating" in avail.get("h36m", []):
             runs.append(RunConfig("h36m", "eating", LONG, variant="no_branches", seed=seed))
     return runs
@@ -102,7 +105,21 @@ def zero_velocity_table(root: str | Path, avail: dict[str, list[str]],
 
 # ---------------------------------------------------------------- SkelNet tables
 METHOD = "SkelNet (ours)"
-PAPER_METHODS = {METHOD: "SkelNet"}
+PER_ACTION = "SkelNet per-action (ours)"  # CMU models trained on one action each
+PAPER_METHODS = {METHOD: "SkelNet", PER_ACTION: "SkelNet"}
+
+
+def method_of(run: RunConfig) -> str:
+    """Headline regime -> METHOD; CMU per-action models get their own, labelled rows."""
+    return PER_ACTION if run.dataset == "cmu" and run.action != POOLED else METHOD
+
+
+def cmu_per_action_actions(root: str | Path, avail: dict[str, list[str]]) -> tuple[str, ...]:
+    """Evaluable CMU actions that have training files of their own."""
+    if "cmu" not in avail:
+        return ()
+    own = set(trainable_actions(CMU, root))
+    return tuple(a for a in avail["cmu"] if a in own)
 TABLE2_ACTIONS = ("eating", "smoking", "discussion")
 TABLE2_METRICS = ("80ms", "160ms", "240ms", "320ms", "400ms")
 
@@ -163,9 +180,13 @@ def skelnet_table(table: str, runs: list[RunConfig], root: str | Path,
         by_action: dict = {}
         for (run, action), ev in evals.items():
             if actions is None or action in actions:
-                by_action.setdefault((run.dataset, action), []).append((run, ev))
-        for (dataset, action), items in by_action.items():
-            rows += _skelnet_rows(dataset, protocol, action, items, metrics, iteration)
+                by_action.setdefault((run.dataset, action, method_of(run)), []).append((run, ev))
+        done = set()
+        for (dataset, action, method), items in by_action.items():
+            rows += _skelnet_rows(dataset, protocol, action, method, items, metrics, iteration)
+            if (dataset, action) in done:
+                continue
+            done.add((dataset, action))
             zv = evaluate(eval_data(dataset, root, action), action, protocol, runs[0].t_out, zero_velocity)
             rows += summary_rows(dataset, protocol, "zero-velocity", action, zv.summary(),
                                  runs[0].t_out, len(zv.windows), metrics)
@@ -179,7 +200,7 @@ def skelnet_table(table: str, runs: list[RunConfig], root: str | Path,
     return attach_paper(with_aggregates(rows), table, PAPER_METHODS, real_data=not is_synthetic(root)), first
 
 
-def _skelnet_rows(dataset, protocol, action, items, metrics, iteration) -> list[dict]:
+def _skelnet_rows(dataset, protocol, action, method, items, metrics, iteration) -> list[dict]:
     """One action's rows: the mean over the seeds' evaluations, with how they were made."""
     summaries = pd.DataFrame([ev.summary() for _, ev in items])[list(metrics)]
     run, ev = items[0]
@@ -190,7 +211,7 @@ def _skelnet_rows(dataset, protocol, action, items, metrics, iteration) -> list[
                                                            summaries.std(ddof=1).items())
               if len(seeds) > 1 else f"seed {seeds[0]}")
     note = f"{regime}; {iteration} iterations, last model (no test-set selection); {spread}"
-    return summary_rows(dataset, protocol, METHOD, action, summaries.mean().to_dict(), run.t_out,
+    return summary_rows(dataset, protocol, method, action, summaries.mean().to_dict(), run.t_out,
                         len(ev.windows), metrics, note=note)
 
 

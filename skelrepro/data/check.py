@@ -111,6 +111,13 @@ def _short(names: list[str], limit: int = 4) -> str:
     return ", ".join(names) if len(names) <= limit else f"{', '.join(names[:limit])} and {len(names) - limit} more"
 
 
+def trainable_actions(spec: DatasetSpec, root: str | Path) -> list[str]:
+    """Actions with at least one training file (existence only)."""
+    folder = spec.locate(root)
+    return [a for a in spec.actions
+            if any(find_motion_file(spec.stem(folder, s)) for s in spec.train_ids(a))]
+
+
 def format_report(reports: list[DatasetReport]) -> str:
     lines = []
     for r in reports:
