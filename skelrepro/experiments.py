@@ -47,7 +47,7 @@ def skelnet_runs(avail: dict[str, list[str]], seeds: tuple[int, ...],
     H3.6M: one model per evaluable action with that action's statistics (the official
     regime). CMU: one model on all eight actions with pooled statistics (Li et al.'s
     regime; the only way washwindow, which has no training file here, can be evaluated),
-    plus per-action CMU models for ``cmu_per_action`` (a second, labelled row).
+    plus long-term per-action CMU models for ``cmu_per_action`` (a second, labelled row).
     """
     runs: list[RunConfig] = []
     for seed in seeds:
@@ -55,7 +55,7 @@ def skelnet_runs(avail: dict[str, list[str]], seeds: tuple[int, ...],
             runs += [RunConfig("h36m", a, t_out, seed=seed) for a in avail.get("h36m", [])]
             if avail.get("cmu"):
                 runs.append(RunConfig("cmu", POOLED, t_out, stats="pooled", seed=seed))
-            runs += [RunConfig("cmu", a, t_out, seed=seed) for a in cmu_per_action]
+        runs += [RunConfig("cmu", a, LONG, seed=seed) for a in cmu_per_action]
         if "eating" in avail.get("h36m", []):
             runs.append(RunConfig("h36m", "eating", LONG, variant="no_branches", seed=seed))
     return runs
