@@ -254,10 +254,10 @@ def part_curves(runs: dict[str, RunConfig], root: str | Path, action: str, itera
     return out
 
 
-def mean_abs_delta(df: pd.DataFrame, method: str = METHOD) -> float:
-    """Mean |ours - paper| over the actions that have both (aggregates excluded)."""
-    sel = df[(df["method"] == method) & ~df["action"].isin(["average", "std"])]
-    return float(sel["delta"].abs().mean())
+def mean_abs_delta(df: pd.DataFrame, method: str = METHOD) -> dict[str, float]:
+    """Per dataset: mean |ours - paper| over the actions that have both (no aggregates)."""
+    sel = df[(df["method"] == method) & ~df["action"].isin(["average", "std"]) & df["delta"].notna()]
+    return {d: round(float(g["delta"].abs().mean()), 3) for d, g in sel.groupby("dataset", sort=False)}
 
 
 def training_logs(runs: list[RunConfig], root: str | Path) -> dict[str, pd.DataFrame]:
