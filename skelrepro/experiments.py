@@ -222,12 +222,14 @@ def export_predictions(evals: dict, out_dir: str | Path, table: str) -> list[Pat
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for (run, action), ev in evals.items():
-        path = folder / f"{run.dataset}_{action}.npz"
+        method = method_of(run)
+        tag = "" if method == METHOD else "_per_action"
+        path = folder / f"{run.dataset}_{action}{tag}.npz"
         np.savez_compressed(
             path, prediction=ev.pred.astype(np.float32), ground_truth=ev.target.astype(np.float32),
             observed=ev.observed.astype(np.float32), starts=ev.windows.starts,
             sequences=np.array(["/".join(map(str, s)) for s in ev.windows.seqs]),
-            dataset=run.dataset, action=action, protocol=ev.windows.protocol)
+            dataset=run.dataset, action=action, protocol=ev.windows.protocol, method=method)
         paths.append(path)
     return paths
 

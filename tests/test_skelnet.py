@@ -139,12 +139,13 @@ def test_committed_predictions_rescore_to_committed_tables(table, metric):
     if not folder.is_dir():
         pytest.skip(f"{folder} not generated yet (python -m skelrepro.reproduce --profile cpu ...)")
     df = pd.read_csv(RESULTS / "tables" / f"{table}.csv")
-    ours = df[(df.method == ex.METHOD) & (df.protocol == "srnn8") & (df.metric == metric)]
+    ours = df[(df.protocol == "srnn8") & (df.metric == metric)]
     paths = sorted(folder.glob("*.npz"))
     assert paths
     for path in paths:
         z = np.load(path)
-        row = ours[(ours.dataset == str(z["dataset"])) & (ours.action == str(z["action"]))]
+        row = ours[(ours.dataset == str(z["dataset"])) & (ours.action == str(z["action"]))
+                   & (ours.method == str(z["method"]))]
         assert ex.rescore(path)[metric] == pytest.approx(row["value"].iloc[0], abs=1e-5), path.name
 
 
