@@ -17,11 +17,11 @@ from .data.check import evaluable_actions, trainable_actions
 from .data.dataset import load
 from .data.io import DataError
 from .data.specs import CMU, H36M, get_spec
-from .data.synthetic import is_synthetic
 from .data.manifest import data_id
+from .data.synthetic import is_synthetic
 from .evaluation import evaluate
 from .metrics import euler_errors, summarize
-from .models.skelnet import StackedSkelNet
+from .models.skelnet import VARIANTS, StackedSkelNet
 from .parts import get_partition
 from .runs import POOLED, RunConfig, run_dir, snapshot_path
 from .tables import attach_paper, summary_rows, with_aggregates
@@ -120,6 +120,8 @@ def cmu_per_action_actions(root: str | Path, avail: dict[str, list[str]]) -> tup
         return ()
     own = set(trainable_actions(CMU, root))
     return tuple(a for a in avail["cmu"] if a in own)
+
+
 TABLE2_ACTIONS = ("eating", "smoking", "discussion")
 TABLE2_METRICS = ("80ms", "160ms", "240ms", "320ms", "400ms")
 
@@ -274,7 +276,6 @@ def training_logs(runs: list[RunConfig], root: str | Path) -> dict[str, pd.DataF
 
 def variant_table() -> pd.DataFrame:
     """Every named SkelNet configuration with its parameter count on both datasets."""
-    from .models.skelnet import VARIANTS
     rows = []
     for name, cfg in VARIANTS.items():
         counts = {d: StackedSkelNet(cfg, d, 1, [torch.Generator().manual_seed(0)]).n_parameters()
