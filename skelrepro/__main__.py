@@ -35,11 +35,12 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.command == "train":
             from .data.manifest import data_id
-            from .experiments import available, skelnet_runs
+            from .experiments import available, cmu_per_action_actions, skelnet_runs
             from .profiles import get_profile
             from .train import train_runs
             profile = get_profile(args.profile)
-            runs = skelnet_runs(available(args.data), profile.seeds)
+            avail = available(args.data)
+            runs = skelnet_runs(avail, profile.seeds, cmu_per_action_actions(args.data, avail))
             print(f"{len(runs)} runs, {profile.iterations} iterations, {args.jobs} jobs", flush=True)
             train_runs(runs, args.data, data_id(args.data), profile.iterations,
                        profile.snapshots, device=args.device, jobs=args.jobs)
