@@ -77,28 +77,22 @@ def attach_paper(df: pd.DataFrame, table: str, methods: dict[str, str],
 
 
 def to_markdown(df: pd.DataFrame, title: str) -> str:
-    """One pivot per (dataset, protocol, method, horizon): actions x metrics, 'ours (paper)'."""
+    """One table per (dataset, protocol, horizon): actions x (method, metric), 'ours (paper)'."""
     out = [f"# {title}", ""]
-    for (dataset, protocol, method, t_out), grp in df.groupby(
-            ["dataset", "protocol", "method", "t_out"], sort=False):
-        metrics = list(dict.fromkeys(grp["metric"]))
-        actions = list(dict.fromkeys(grp["action"]))
-        out.append(f"## {dataset} · {protocol} · {method} · T={int(t_out)}")
-        out.append("")
-        out.append("| action | " + " | ".join(metrics) + " |")
-        out.append("|---|" + "---|" * len(metrics))
-        for action in actions:
-            cells = []
-            for m in metrics:
-                r = grp[(grp["action"] == action) & (grp["metric"] == m)]
-                if r.empty:
-                    cells.append("")
-                    continue
-                v, p = r["value"].iloc[0], r["paper"].iloc[0]
-                cells.append(f"{v:.3f}" + ("" if pd.isna(p) else f" ({p:.2f})"))
-            out.append(f"| {action} | " + " | ".join(cells) + " |")
-        notes = sorted({n for n in grp["note"] if n and not n.startswith("over ")})
-        out += [""] + [f"Note: {n}" for n in notes] + ([""] if notes else [])
+    for (dataset, protocol, t_out), grp in df.groupby(["dataset", "protocol", "t_out"], sort=False):
+        columns = list(dict.fromkeys(zip(grp["method"], grp["metric"])))
+        methods = {m for m, _ in columns}
+        metrics = {k for _, k in columns}
+        header = [k if len(methods) == 1 else m if len(metrics) == 1 else f"{m} {k}" for m, k in columns]
+        cells = {(r.action, r.method, r.metric): f"{r.value:.3f}" + ("" if pd.isna(r.paper) else f" ({r.paper:.2f})")
+                 for r in grp.itertuples()}
+        out += [f"## {dataset} · {protocol} · T={int(t_out)}" + (f" · {next(iter(methods))}" if len(methods) == 1 else ""),
+                "", "| action | " + " | ".join(header) + " |", "|---|" + "---|" * len(columns)]
+        for action in dict.fromkeys(grp["action"]):
+            out.append(f"| {action} | " + " | ".join(cells.get((action, m, k), "") for m, k in columns) + " |")
+        notes = dict.fromkeys(f"{r.method}: {r.note}" for r in grp.itertuples()
+                              if r.note and not r.note.startswith("over "))
+        out += [""] + [f"- {n}" for n in notes] + ([""] if notes else [])
     out.append("Values: ours (paper), Euler-angle error in radians; the paper column only for "
                "srnn8 on the real data. average/std: over the actions listed (sample std); their "
                "paper values are recomputed over the same actions.")
