@@ -84,8 +84,8 @@ def to_markdown(df: pd.DataFrame, title: str) -> str:
         methods = {m for m, _ in columns}
         metrics = {k for _, k in columns}
         header = [k if len(methods) == 1 else m if len(metrics) == 1 else f"{m} {k}" for m, k in columns]
-        cells = {(r.action, r.method, r.metric): f"{r.value:.3f}" + ("" if pd.isna(r.paper) else f" ({r.paper:.2f})")
-                 for r in grp.itertuples()}
+        cells = {(r.action, r.method, r.metric): ("n/a" if pd.isna(r.value) else f"{r.value:.3f}")
+                 + ("" if pd.isna(r.paper) else f" ({r.paper:.2f})") for r in grp.itertuples()}
         out += [f"## {dataset} · {protocol} · T={int(t_out)}" + (f" · {next(iter(methods))}" if len(methods) == 1 else ""),
                 "", "| action | " + " | ".join(header) + " |", "|---|" + "---|" * len(columns)]
         for action in dict.fromkeys(grp["action"]):
