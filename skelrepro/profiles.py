@@ -1,8 +1,8 @@
 """Profiles: how much work a regeneration does. They change budgets and data, never code.
 
 - ``smoke``: the embedded synthetic data, a few iterations: seconds, for CI and a first look.
-- ``cpu``: the real data, every evaluable action, a reduced budget that fits about an hour
-  on a 2-core laptop (snapshot of the same runs the paper budget continues).
+- ``cpu``: the real data, every evaluable action, half the paper's budget: about 1.5-2 h of
+  training on a 2-core machine (snapshots of the same runs the paper budget continues).
 - ``paper``: the real data at the paper's budget (30,000 iterations).
 """
 from __future__ import annotations
