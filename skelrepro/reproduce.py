@@ -17,6 +17,7 @@ from pathlib import Path
 
 from .data.io import DataError
 from .data.synthetic import default_synthetic_root, write_synthetic
+from .experiments import available
 from .profiles import get_profile
 
 REPO = Path(__file__).resolve().parent.parent
@@ -29,6 +30,9 @@ def resolve_data(profile: str, data_dir: str | None) -> Path:
         path = Path(data_dir).expanduser()
         if not path.is_dir():
             raise DataError(f"{path}: data folder not found")
+        if not any(available(path).values()):
+            raise DataError(f"{path}: no evaluable Human3.6M or CMU action found (expected "
+                            f"{path}/h3.6m/dataset/S5/... or {path}/cmu_mocap/test/...)")
         return path.resolve()
     if get_profile(profile).synthetic:
         return write_synthetic(default_synthetic_root())

@@ -27,3 +27,6 @@ def test_real_profiles_need_a_data_folder(tmp_path, capsys):
     assert main(["--profile", "cpu", "--data", str(tmp_path / "nope")]) == 2
     assert "data folder not found" in capsys.readouterr().err
     assert main(["--profile", "fast"]) == 2
+    (tmp_path / "empty").mkdir()
+    assert main(["--profile", "cpu", "--data", str(tmp_path / "empty")]) == 2
+    assert "no evaluable Human3.6M or CMU action" in capsys.readouterr().err
