@@ -93,14 +93,19 @@ def zero_velocity_table(root: str | Path, avail: dict[str, list[str]],
     rows = []
     for dataset, actions in avail.items():
         for action in actions:
-            data = eval_data(dataset, root, action)
             for protocol in protocols:
                 for t_out, metrics in ((SHORT, SHORT_METRICS), (LONG, LONG_METRICS)):
-                    ev = evaluate(data, action, protocol, t_out, zero_velocity)
-                    rows += summary_rows(dataset, protocol, "zero-velocity", action, ev.summary(),
-                                         t_out, len(ev.windows), metrics)
+                    rows += zero_velocity_rows(dataset, root, action, protocol, t_out, metrics)
     return attach_paper(with_aggregates(rows), "zero_velocity", {"zero-velocity": "zero-velocity"},
                         real_data=not is_synthetic(root))
+
+
+def zero_velocity_rows(dataset: str, root: str | Path, action: str, protocol: str, t_out: int,
+                       metrics: tuple[str, ...]) -> list[dict]:
+    """Zero-velocity's rows for one action, protocol and horizon (the floor every table shows)."""
+    ev = evaluate(eval_data(dataset, root, action), action, protocol, t_out, zero_velocity)
+    return summary_rows(dataset, protocol, "zero-velocity", action, ev.summary(), t_out,
+                        len(ev.windows), metrics)
 
 
 # ---------------------------------------------------------------- SkelNet tables
@@ -189,9 +194,7 @@ def skelnet_table(table: str, runs: list[RunConfig], root: str | Path,
             if (dataset, action) in done:
                 continue
             done.add((dataset, action))
-            zv = evaluate(eval_data(dataset, root, action), action, protocol, runs[0].t_out, zero_velocity)
-            rows += summary_rows(dataset, protocol, "zero-velocity", action, zv.summary(),
-                                 runs[0].t_out, len(zv.windows), metrics)
+            rows += zero_velocity_rows(dataset, root, action, protocol, runs[0].t_out, metrics)
     for action in actions or ():
         for dataset in sorted({r.dataset for r in runs}):
             if action not in avail.get(dataset, []):

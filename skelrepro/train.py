@@ -40,12 +40,12 @@ def run_seed(run: RunConfig, data_id: str, stream: int) -> int:
     return zlib.crc32(f"{run.key(data_id)}/{stream}".encode())
 
 
-def load_for_run(run: RunConfig, root: str | Path, require_test: bool = False) -> MotionData:
+def load_for_run(run: RunConfig, root: str | Path) -> MotionData:
     """The data a run trains on: its action (or all actions) with its statistics."""
     spec = get_spec(run.dataset)
     actions = spec.actions if run.action == POOLED else (run.action,)
     stats = "pooled" if run.action == POOLED else run.stats
-    return load(spec, root, actions, stats, require_test=require_test and run.action != POOLED)
+    return load(spec, root, actions, stats, require_test=False)  # training needs no test file
 
 
 @dataclass
