@@ -30,7 +30,7 @@ class TrainConfig:
 
 
 PAPER_ITERATIONS = 30_000
-CODE_VERSION = 1  # bump when a change alters trained weights, so old cache entries are not reused
+CODE_VERSION = 2  # 2: bulk PCG64 dropout masks (hand-written step). Bump when a change alters trained weights, so old cache entries are not reused
 
 
 @dataclass(frozen=True)

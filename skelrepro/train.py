@@ -1,11 +1,12 @@
 """Training SkelNet runs: many at once, deterministic, resumable.
 
 Runs whose models have the same shape are stacked into one :class:`StackedSkelNet` and
-trained together; each keeps its own data sampler, initial weights, dropout masks,
-gradient clip and L2 term, so its result does not depend on its companions. A group
-checkpoint is written every ``checkpoint_every`` iterations; a killed job resumes from it
-and reaches bit-identical weights. Snapshots of each run are written at the requested
-iterations.
+trained together; each keeps its own data sampler, initial weights, dropout masks, input
+noise, gradient clip and L2 term, so its result does not depend on its companions. Every
+run writes its own checkpoint every ``checkpoint_every`` iterations, so a killed job
+resumes to bit-identical weights whatever the run is stacked with next time. Snapshots of
+each run are written at the requested iterations. The step's gradients are hand-written
+(:mod:`models.skelnet_backprop`, tested equal to autograd).
 """
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ from tqdm import tqdm
 from .data.dataset import MotionData, load
 from .data.specs import get_spec
 from .models.skelnet import StackedSkelNet
+from .models.skelnet_backprop import loss_and_grad
 from .protocol import SOURCE_LEN, TrainSampler
 from .runs import POOLED, RunConfig, cache_root, run_dir, snapshot_path
 
@@ -56,8 +58,14 @@ class _Member:
     log: list[dict]
 
 
-def _group_dir(keys: list[str], cache: Path) -> Path:
-    return cache / "groups" / f"{zlib.crc32('/'.join(keys).encode()):08x}-{len(keys)}"
+def checkpoint_path(run: RunConfig, data_id: str, cache: Path | None = None) -> Path:
+    """A run's own resume point (weights, its random streams, its log)."""
+    return run_dir(run, data_id, cache) / "checkpoint.pt"
+
+
+def resume_iteration(run: RunConfig, data_id: str, cache: Path | None = None) -> int:
+    path = checkpoint_path(run, data_id, cache)
+    return int(torch.load(path, weights_only=False)["iteration"]) if path.exists() else 0
 
 
 def _atomic_save(obj, path: Path) -> None:
@@ -90,8 +98,6 @@ def train_group(
     if any((r.dataset, r.model, r.t_out, r.train) != shape for r in runs):
         raise ValueError("runs stacked in one group must share dataset, model, horizon and training")
     snapshots = tuple(sorted(set(snapshots) | {iterations}))
-    keys = [r.key(data_id) for r in runs]
-    gdir = _group_dir(keys, cache)
     members = []
     for run in runs:
         data = load_for_run(run, root)
@@ -100,10 +106,13 @@ def train_group(
         members.append(_Member(run, sampler, np.random.RandomState(run_seed(run, data_id, 1)), []))
     generators = [torch.Generator(device=device).manual_seed(run_seed(r, data_id, 2)) for r in runs]
     model = StackedSkelNet(first.model, first.dataset, len(runs), generators).to(device)
-    start = 0
-    ckpt_path = gdir / "checkpoint.pt"
-    if ckpt_path.exists():
-        start = _restore(torch.load(ckpt_path, weights_only=False), model, members, generators)
+    starts = set()
+    for i, m in enumerate(members):
+        path = checkpoint_path(m.run, data_id, cache)
+        starts.add(_restore(torch.load(path, weights_only=False), model, i, m) if path.exists() else 0)
+    if len(starts) > 1:
+        raise ValueError(f"runs stacked in one group must resume from one iteration, got {sorted(starts)}")
+    start = starts.pop()
     for run in runs:
         rdir = run_dir(run, data_id, cache)
         rdir.mkdir(parents=True, exist_ok=True)
@@ -116,9 +125,9 @@ def train_group(
     for it in bar:
         batch = np.stack([m.sampler.batch(tc.batch_size) for m in members])
         observed = batch[:, :, :SOURCE_LEN].copy()
-        if first.noise_std:
-            for i, m in enumerate(members):
-                observed[i] += m.noise_rng.normal(0.0, first.noise_std, observed[i].shape)
+        for i, m in enumerate(members):  # each run its own noise level (targets stay clean)
+            if m.run.noise_std:
+                observed[i] += m.noise_rng.normal(0.0, m.run.noise_std, observed[i].shape)
         obs = torch.as_tensor(observed, dtype=torch.float32, device=device)
         target = torch.as_tensor(batch[:, :, SOURCE_LEN:], dtype=torch.float32, device=device)
         loss_k, mse_k = _step(model, obs, target, tc)
@@ -134,48 +143,60 @@ def train_group(
                              snapshot_path(m.run, data_id, done, cache))
                 _write_log(m, run_dir(m.run, data_id, cache) / "log.csv")
         if done % checkpoint_every == 0 or done == iterations:
-            _atomic_save(_checkpoint(done, model, members, generators), ckpt_path)
+            for i, m in enumerate(members):
+                _atomic_save(_checkpoint(done, model, i, m), checkpoint_path(m.run, data_id, cache))
         if stop_after is not None and done >= stop_after:
             break
     bar.close()
 
 
 def _step(model: StackedSkelNet, obs, target, tc) -> tuple[torch.Tensor, torch.Tensor]:
-    """One SGD step for every stacked model; returns per-model (loss, mse)."""
+    """One SGD step for every stacked model (hand-written gradients); per-model (loss, mse)."""
+    dropout = model.draw_dropout(target.shape[2], target.shape[1])
+    loss, mse = loss_and_grad(model, obs, target, tc.l2, dropout)
+    _clipped_sgd(model, tc)
+    return loss, mse
+
+
+def _autograd_step(model: StackedSkelNet, obs, target, tc, dropout=None):
+    """The same step through autograd: the reference the hand-written one is tested against."""
     model.zero_grad(set_to_none=True)
-    pred = model.rollout(obs, target.shape[2])
+    pred = model.rollout(obs, target.shape[2], dropout)
     mse = (pred - target).pow(2).mean(dim=(1, 2, 3))
     loss = mse + tc.l2 * 0.5 * model.per_model_sq_norm()
     loss.sum().backward()
-    with torch.no_grad():
-        params = list(model.parameters())
-        sq = sum(p.grad.reshape(model.k, -1).pow(2).sum(dim=1) for p in params)
-        scale = tc.clip / torch.clamp(sq.sqrt(), min=tc.clip)  # per-model global-norm clip
-        for p in params:
-            g = p.grad.reshape(model.k, -1) * scale[:, None]
-            p.sub_(tc.lr * g.reshape(p.shape))
+    _clipped_sgd(model, tc)
     return loss.detach(), mse.detach()
 
 
-def _checkpoint(done, model, members, generators) -> dict:
+def _clipped_sgd(model: StackedSkelNet, tc) -> None:
+    """Plain SGD with each model's gradient clipped to global norm ``tc.clip`` on its own."""
+    with torch.no_grad():
+        params = list(model.parameters())
+        sq = sum(p.grad.reshape(model.k, -1).pow(2).sum(dim=1) for p in params)
+        scale = tc.clip / torch.clamp(sq.sqrt(), min=tc.clip)
+        for p in params:
+            g = p.grad.reshape(model.k, -1) * scale[:, None]
+            p.sub_(tc.lr * g.reshape(p.shape))
+
+
+def _checkpoint(done: int, model: StackedSkelNet, index: int, member: _Member) -> dict:
     return {
         "iteration": done,
-        "state": model.state_dict(),
-        "generators": [g.get_state() for g in generators],
-        "samplers": [m.sampler.state() for m in members],
-        "noise": [m.noise_rng.get_state() for m in members],
-        "logs": [m.log for m in members],
+        "state": model.member_state(index),
+        "dropout": model.dropout_rngs[index].state,
+        "sampler": member.sampler.state(),
+        "noise": member.noise_rng.get_state(),
+        "log": member.log,
     }
 
 
-def _restore(ckpt, model, members, generators) -> int:
-    model.load_state_dict(ckpt["state"])
-    for g, s in zip(generators, ckpt["generators"]):
-        g.set_state(s)
-    for m, s, n, log in zip(members, ckpt["samplers"], ckpt["noise"], ckpt["logs"]):
-        m.sampler.load_state(s)
-        m.noise_rng.set_state(n)
-        m.log = list(log)
+def _restore(ckpt: dict, model: StackedSkelNet, index: int, member: _Member) -> int:
+    model.load_member(index, ckpt["state"])
+    model.dropout_rngs[index].state = ckpt["dropout"]
+    member.sampler.load_state(ckpt["sampler"])
+    member.noise_rng.set_state(ckpt["noise"])
+    member.log = list(ckpt["log"])
     return int(ckpt["iteration"])
 
 
@@ -192,12 +213,16 @@ def _json(run: RunConfig, data_id: str) -> str:
     return json.dumps({"key": run.key(data_id), "data_id": data_id, **run.describe()}, indent=2)
 
 
-def plan_groups(runs: list[RunConfig], jobs: int) -> list[list[RunConfig]]:
-    """Stack runs of one shape; split big groups while that shortens the schedule on
-    ``jobs`` workers (longest group first, each to the least loaded worker)."""
+def plan_groups(runs: list[RunConfig], jobs: int,
+                starts: dict[RunConfig, int] | None = None) -> list[list[RunConfig]]:
+    """Stack runs of one shape that resume from the same iteration (``starts``, default 0);
+    split big groups while that shortens the schedule on ``jobs`` workers (longest group
+    first, each to the least loaded worker)."""
+    starts = starts or {}
     by_shape: dict = {}
     for r in runs:
-        by_shape.setdefault((r.dataset, r.model, r.t_out, r.train), []).append(r)
+        key = (r.dataset, r.model, r.t_out, r.train, starts.get(r, 0))
+        by_shape.setdefault(key, []).append(r)
     groups = sorted(by_shape.values(), key=_cost, reverse=True)
     while jobs > 1 and len(groups[0]) > 1:
         half = (len(groups[0]) + 1) // 2
@@ -244,7 +269,7 @@ def train_runs(
     todo = [r for r in runs if not snapshot_path(r, data_id, iterations, cache).exists()]
     if not todo:
         return
-    groups = plan_groups(todo, jobs)
+    groups = plan_groups(todo, jobs, {r: resume_iteration(r, data_id, cache) for r in todo})
     tasks = [(g, str(root), data_id, iterations, snapshots, cache, device, progress) for g in groups]
     if jobs <= 1 or len(groups) == 1:
         for t in tasks:

@@ -11,7 +11,8 @@ from skelrepro import experiments as ex
 from skelrepro.data.manifest import data_id
 from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
 from skelrepro.runs import RunConfig, TrainConfig, snapshot_path
-from skelrepro.train import _step, plan_groups, train_group
+from skelrepro.models.skelnet_backprop import loss_and_grad
+from skelrepro.train import _autograd_step, _step, plan_groups, train_group
 
 
 def make(variant, dataset="h36m", k=1, seed=0):
@@ -32,6 +33,50 @@ def test_every_variant_rolls_out(variant):
     model = make(variant, k=2).eval()
     out = model.rollout(torch.randn(2, 3, 50, 54), 7)
     assert out.shape == (2, 3, 7, 54) and torch.isfinite(out).all()
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_hand_written_gradients_equal_autograd(variant):
+    """float64, same dropout masks: loss and every gradient equal autograd's to rounding."""
+    model = make(variant, k=2).double().train()
+    obs = torch.randn(2, 4, 50, 54, dtype=torch.float64)
+    target = torch.randn(2, 4, 7, 54, dtype=torch.float64)
+    dropout = model.draw_dropout(7, 4)
+    pred = model.rollout(obs, 7, dropout)
+    loss = (pred - target).pow(2).mean(dim=(1, 2, 3)) + 0.001 * 0.5 * model.per_model_sq_norm()
+    loss.sum().backward()
+    reference = {name: p.grad.clone() for name, p in model.named_parameters()}
+    model.zero_grad(set_to_none=True)
+    fast, _ = loss_and_grad(model, obs, target, 0.001, dropout)
+    assert torch.allclose(fast, loss.detach(), rtol=1e-13, atol=0)
+    for name, p in model.named_parameters():
+        scale = reference[name].abs().max()
+        assert scale > 0, name
+        assert torch.allclose(p.grad, reference[name], rtol=0, atol=1e-13 * float(scale)), name
+
+
+def test_fast_step_equals_autograd_step():
+    """The training step itself (clip + SGD) through both paths, float64."""
+    a, b = make("skelnet", k=2).double(), make("skelnet", k=2).double()
+    obs = torch.randn(2, 16, 50, 54, dtype=torch.float64)
+    target = torch.randn(2, 16, 5, 54, dtype=torch.float64)
+    dropout = a.draw_dropout(5, 16)
+    _autograd_step(a, obs, target, TrainConfig(), dropout)
+    from skelrepro.train import _clipped_sgd
+    loss_and_grad(b, obs, target, TrainConfig().l2, dropout)
+    _clipped_sgd(b, TrainConfig())
+    for (name, p), q in zip(a.named_parameters(), b.parameters()):
+        assert torch.allclose(p, q, rtol=0, atol=1e-14), name
+
+
+def test_dropout_rate_and_independence():
+    model = make("skelnet", k=2)
+    masks = model.draw_dropout(25, 16)
+    kept = torch.cat([m.reshape(-1) for m in masks.values()])
+    assert kept.unique().tolist() == [0.0, pytest.approx(1 / (1 - 13107 / 65536))]
+    assert float((kept == 0).double().mean()) == pytest.approx(0.2, abs=0.002)
+    alone = make("skelnet", k=1, seed=1).draw_dropout(25, 16)
+    assert all(torch.equal(masks[n][:, 1], alone[n][:, 0]) for n in masks)  # model 1 = run alone
 
 
 def test_residual_and_branch_structure():
@@ -60,7 +105,8 @@ def test_per_model_gradient_clip():
 
 def test_stacking_is_invisible_and_resume_is_exact(synthetic_root, tmp_path):
     did = data_id(synthetic_root)
-    runs = [RunConfig("h36m", "walking", 10), RunConfig("h36m", "eating", 10, seed=1)]
+    runs = [RunConfig("h36m", "walking", 10, noise_std=0.1),
+            RunConfig("h36m", "eating", 10, seed=1, noise_std=0.5)]
 
     def weights(cache, run):
         return torch.load(snapshot_path(run, did, 12, cache))["state"]
@@ -77,9 +123,40 @@ def test_stacking_is_invisible_and_resume_is_exact(synthetic_root, tmp_path):
         assert torch.equal(a[key], c[key]), key  # resumed == uninterrupted
     other = weights(tmp_path / "a", runs[0])
     assert not torch.equal(other["w2"], a["w2"])
+    quieter = dataclasses.replace(runs[1], noise_std=0.1)
+    train_group([quieter], synthetic_root, did, 12, cache=tmp_path / "d", progress=False)
+    assert not torch.equal(weights(tmp_path / "d", quieter)["w2"], a["w2"])  # the noise level acts
     logs = [pd.read_csv(tmp_path / x / "runs" / runs[0].key(did) / "log.csv") for x in "ac"]
     assert logs[0]["iteration"].iloc[0] == 1
     pd.testing.assert_frame_equal(logs[0], logs[1])  # the resumed run's training curve too
+
+
+def test_stacked_runs_get_their_own_noise_level(synthetic_root, tmp_path):
+    """Runs that differ only in noise_std stack together; each must train with its own
+    level (a long-prior model, whose encoder frames are noisy inputs too)."""
+    did = data_id(synthetic_root)
+    runs = [RunConfig("h36m", "walking", 5, variant="long_prior", noise_std=v) for v in (0.0, 0.3, 0.5)]
+    assert len(plan_groups(runs, 1)) == 1  # they do stack
+    train_group(runs, synthetic_root, did, 6, cache=tmp_path / "stacked", progress=False)
+    for run in runs:
+        train_group([run], synthetic_root, did, 6, cache=tmp_path / "alone", progress=False)
+        stacked, alone = (torch.load(snapshot_path(run, did, 6, tmp_path / c))["state"]
+                          for c in ("stacked", "alone"))
+        assert all(torch.equal(stacked[n], alone[n]) for n in alone), run.noise_std
+
+
+def test_a_run_resumes_whatever_it_is_stacked_with(synthetic_root, tmp_path):
+    did = data_id(synthetic_root)
+    a, b, c = (RunConfig("h36m", x, 10) for x in ("walking", "eating", "smoking"))
+    train_group([a, b], synthetic_root, did, 8, cache=tmp_path / "x", checkpoint_every=4,
+                stop_after=5, progress=False)  # both checkpointed at 4
+    from skelrepro.train import resume_iteration, train_runs
+    assert resume_iteration(b, did, tmp_path / "x") == 4
+    train_group([c], synthetic_root, did, 4, cache=tmp_path / "x", progress=False)  # c alone to 4
+    train_runs([b, c], synthetic_root, did, 8, cache=tmp_path / "x", progress=False)  # new stack
+    train_group([b], synthetic_root, did, 8, cache=tmp_path / "y", progress=False)
+    for key, value in torch.load(snapshot_path(b, did, 8, tmp_path / "y"))["state"].items():
+        assert torch.equal(torch.load(snapshot_path(b, did, 8, tmp_path / "x"))["state"][key], value)
 
 
 def test_sgd_step_learns_each_models_own_target():

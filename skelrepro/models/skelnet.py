@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -84,6 +85,7 @@ class StackedSkelNet(nn.Module):
         if len(generators) != k:
             raise ValueError(f"need one generator per model ({k}), got {len(generators)}")
         self.generators = generators
+        self.dropout_rngs = [np.random.PCG64(gen.initial_seed()) for gen in generators]
         self.config = config
         self.dataset = dataset
         self.k = k
@@ -119,50 +121,91 @@ class StackedSkelNet(nn.Module):
         self.act = _activation(config.activation)
         self.w1.register_hook(lambda grad: grad * self.mask1)
 
-    def _drop(self, z: torch.Tensor) -> torch.Tensor:
+    def draw_dropout(self, t_out: int, batch: int) -> dict[str, torch.Tensor] | None:
+        """Inverted-dropout keep masks (0 or 1/(1-p)) for a whole training rollout.
+
+        One bulk draw per model from its own PCG64 stream (so a run's masks do not depend on
+        its companions): 16 random bits per unit, kept when they are >= round(p * 2^16)
+        (p = 0.2 -> 13107 / 65536 = 0.199997), computed with float arithmetic because
+        boolean tensors and torch's Mersenne Twister are slow on this CPU. Indexed by step:
+        branch layers "1".."3" give (K, G, B, h), "p1".."p3" (K, B, p), "s" (K, B, dim).
+        """
         p = self.config.dropout
-        if not (p and self.training):
-            return z
-        shape = (z.shape[0] // self.k,) + z.shape[1:]
-        noise = torch.cat([torch.rand(shape, generator=g, device=z.device) for g in self.generators])
-        return z * (noise >= p).to(z.dtype).mul_(1.0 / (1.0 - p))  # inverted dropout
+        if not p:
+            return None
+        g, (h1, h2, h3) = self.groups, self.config.branch_dims
+        widths = {"1": g * h1, "2": g * h2, "3": g * h3}
+        if self.config.long_prior:
+            widths.update(zip(("p1", "p2", "p3"), self.config.prior_dims))
+        if self.config.final_act:
+            widths["s"] = self.dim
+        n = t_out * batch * sum(widths.values())
+        bulk = torch.empty(self.k, n + (-n) % 4)
+        for row, rng in zip(bulk, self.dropout_rngs):
+            row.copy_(torch.from_numpy(rng.random_raw(len(row) // 4).view(np.uint16)))
+        cut = round(p * 65536)
+        bulk.add_(65536 - cut).mul_(1.0 / 65536).floor_().mul_(1.0 / (1.0 - cut / 65536))
+        bulk = bulk.to(self.w1.device, self.w1.dtype)
+        out, start = {}, 0
+        for name, width in widths.items():
+            chunk = bulk[:, start:start + t_out * batch * width]
+            start += t_out * batch * width
+            shape = (g, batch, width // g) if name in ("1", "2", "3") else (batch, width)
+            out[name] = chunk.view(self.k, t_out, *shape).transpose(0, 1)
+        return out
 
     def _fc(self, x: torch.Tensor, name: str) -> torch.Tensor:
         return torch.baddbmm(getattr(self, "b" + name), x, getattr(self, "w" + name))
 
-    def step(self, x: torch.Tensor, history: torch.Tensor | None = None) -> torch.Tensor:
-        """One pose step. x: (K, B, dim); history: (K, B, S * dim) for the long prior."""
+    def step(self, x: torch.Tensor, history: torch.Tensor | None = None,
+             keep: dict[str, torch.Tensor] | None = None) -> torch.Tensor:
+        """One pose step. x: (K, B, dim); history: (K, B, S * dim) for the long prior;
+        keep: this step's dropout masks (None: no dropout, as in evaluation)."""
         k, b, _ = x.shape
         h1, h2, h3 = self.config.branch_dims
         g = self.groups
-        h = self._drop(self.act(self._fc(x, "1")))
-        h = h.view(k, b, g, h1).transpose(1, 2).reshape(k * g, b, h1)
-        h = self._drop(self.act(self._fc(h, "2")))
-        h = self._drop(self.act(self._fc(h, "3")))
+
+        def layer(z, name):
+            z = self.act(self._fc(z, name))
+            return z * keep[name] if keep else z
+
+        def branch_layer(z, name):  # z: (K*G, B, h) -> masks of shape (K, G, B, h)
+            z = self.act(z)
+            return (z.view(k, g, b, -1) * keep[name]).view(k * g, b, -1) if keep else z
+
+        h = self._fc(x, "1").view(k, b, g, h1).transpose(1, 2).reshape(k * g, b, h1)
+        h = branch_layer(h, "1")
+        h = branch_layer(self._fc(branch_layer(self._fc(h, "2"), "2"), "3"), "3")
         h = h.view(k, g, b, h3).transpose(1, 2).reshape(k, b, g * h3)
         if self.config.long_prior:
-            p = self._drop(self.act(self._fc(history, "p1")))
-            p = self._drop(self.act(self._fc(p, "p2")))
-            p = self._drop(self.act(self._fc(p, "p3")))
+            p = layer(layer(layer(history, "p1"), "p2"), "p3")
             h = torch.cat([h, p], dim=-1)
         y = self._fc(h, "s")
         if self.config.final_act:
-            y = self._drop(self.act(y))
+            y = self.act(y)
+            y = y * keep["s"] if keep else y
         return x + y if self.config.residual else y
 
-    def rollout(self, observed: torch.Tensor, t_out: int) -> torch.Tensor:
+    def rollout(self, observed: torch.Tensor, t_out: int,
+                dropout: dict[str, torch.Tensor] | None = None) -> torch.Tensor:
         """Autoregressive prediction from the observed frames (K, B, S, dim) -> (K, B, T, dim).
 
         Only the last observed frame seeds plain SkelNet; the long prior also reads the
-        last S frames and slides that window over its own outputs.
+        last S frames and slides that window over its own outputs. In training mode the
+        dropout masks are ``dropout`` (from :meth:`draw_dropout`), drawn here if not given.
         """
+        if self.training and dropout is None:
+            dropout = self.draw_dropout(t_out, observed.shape[1])
+        if not self.training:
+            dropout = None
         x = observed[:, :, -1]
         s = self.config.long_prior
         window = observed[:, :, -s:] if s else None
         outputs = []
-        for _ in range(t_out):
+        for t in range(t_out):
             history = window.flatten(2) if s else None
-            x = self.step(x, history)
+            keep = {name: m[t] for name, m in dropout.items()} if dropout else None
+            x = self.step(x, history, keep)
             outputs.append(x)
             if s:
                 window = torch.cat([window[:, :, 1:], x[:, :, None]], dim=2)
@@ -182,15 +225,24 @@ class StackedSkelNet(nn.Module):
             total += int(self.mask1.sum()) if name == "w1" else p.numel() // self.k
         return total
 
+    def member_state(self, index: int) -> dict[str, torch.Tensor]:
+        """Model ``index``'s parameters, shaped as in a K = 1 model (a snapshot's ``state``)."""
+        state = {name: _per_model(p, self.k)[index].reshape((-1,) + p.shape[1:]).clone()
+                 for name, p in self.named_parameters()}
+        state["mask1"] = self.mask1.clone()
+        return state
+
+    def load_member(self, index: int, state: dict[str, torch.Tensor]) -> None:
+        """Put a K = 1 state (from :meth:`member_state`) into slot ``index``."""
+        with torch.no_grad():
+            for name, p in self.named_parameters():
+                _per_model(p, self.k)[index] = state[name].reshape(-1).to(p.device, p.dtype)
+
     def select(self, index: int) -> "StackedSkelNet":
         """A K = 1 copy holding model ``index``."""
         one = StackedSkelNet(self.config, self.dataset, 1, [torch.Generator().manual_seed(0)])
-        one.generators = [self.generators[index]]
-        state = {}
-        for name, p in self.named_parameters():
-            state[name] = _per_model(p, self.k)[index].reshape((-1,) + p.shape[1:])
-        state["mask1"] = self.mask1
-        one.load_state_dict(state)
+        one.generators, one.dropout_rngs = [self.generators[index]], [self.dropout_rngs[index]]
+        one.load_state_dict(self.member_state(index))
         return one.to(self.w1.device)
 
 
