@@ -19,7 +19,7 @@ import torch
 from torch import nn
 
 from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
-from skelrepro.parts import get_partition
+from skelrepro.data.parts import get_partition
 from skelrepro.runs import TrainConfig
 from skelrepro.train import _step, set_threads
 

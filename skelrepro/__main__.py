@@ -19,6 +19,9 @@ def main(argv: list[str] | None = None) -> int:
     synth.add_argument("--seed", type=int, default=0)
     train = sub.add_parser("train", help="train every SkelNet run a profile's tables need")
     train.add_argument("--profile", default="cpu")
+    train.add_argument("--tables", nargs="*",
+                       default=["skelnet", "table3", "table4", "table4_variance"],
+                       help="skelnet (Tables 1a/1b/2, Figure 2), table3, table4, table4_variance")
     train.add_argument("--data", required=True)
     train.add_argument("--jobs", type=int, default=2)
     train.add_argument("--device", default="cpu")
@@ -35,17 +38,21 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.command == "train":
             from .data.manifest import data_id
-            from .experiments import available, cmu_per_action_actions, skelnet_runs
+            from .experiments import available, cmu_per_action_actions
+            from .plan import jobs
             from .profiles import get_profile
             from .train import train_runs
             profile = get_profile(args.profile)
             avail = available(args.data)
-            runs = skelnet_runs(avail, profile.seeds, cmu_per_action_actions(args.data, avail))
-            print(f"{len(runs)} runs, {profile.iterations} iterations, {args.jobs} jobs", flush=True)
-            train_runs(runs, args.data, data_id(args.data), profile.iterations,
-                       profile.snapshots, device=args.device, jobs=args.jobs)
+            merged: dict = {}  # jobs of one budget train together (better packed on the workers)
+            for job in jobs(tuple(args.tables), avail, profile, cmu_per_action_actions(args.data, avail)):
+                merged.setdefault((job.iterations, job.snapshots), {}).update(dict.fromkeys(job.runs))
+            for (iterations, snapshots), runs in merged.items():
+                print(f"{len(runs)} runs, {iterations} iterations, {args.jobs} jobs", flush=True)
+                train_runs(list(runs), args.data, data_id(args.data), iterations, snapshots,
+                           device=args.device, jobs=args.jobs)
             return 0
-    except DataError as exc:
+    except (DataError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     return 1

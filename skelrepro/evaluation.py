@@ -13,7 +13,7 @@ import numpy as np
 
 from .data.dataset import MotionData
 from .metrics import euler_errors, summarize
-from .parts import Partition
+from .data.parts import Partition
 from .protocol import SOURCE_LEN, Windows, test_windows, window_frames
 
 Predictor = Callable[[np.ndarray, int], np.ndarray]

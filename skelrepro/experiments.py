@@ -22,11 +22,11 @@ from .data.synthetic import is_synthetic
 from .evaluation import evaluate
 from .metrics import euler_errors, summarize
 from .models.skelnet import VARIANTS, StackedSkelNet
-from .parts import get_partition
+from .data.parts import get_partition
+from .plan import LONG, SHORT, TABLE2_ACTIONS
 from .runs import POOLED, RunConfig, run_dir, snapshot_path
 from .tables import attach_paper, summary_rows, with_aggregates
 
-LONG, SHORT = 25, 10
 
 
 def available(root: str | Path) -> dict[str, list[str]]:
@@ -38,27 +38,6 @@ def available(root: str | Path) -> dict[str, list[str]]:
         except DataError:
             continue
     return out
-
-
-def skelnet_runs(avail: dict[str, list[str]], seeds: tuple[int, ...],
-                 cmu_per_action: tuple[str, ...] = ()) -> list[RunConfig]:
-    """Every run of the SkelNet tables (1a, 1b, 2) and Figure 2.
-
-    H3.6M: one model per evaluable action with that action's statistics (the official
-    regime). CMU: one model on all eight actions with pooled statistics (Li et al.'s
-    regime; the only way washwindow, which has no training file here, can be evaluated),
-    plus long-term per-action CMU models for ``cmu_per_action`` (a second, labelled row).
-    """
-    runs: list[RunConfig] = []
-    for seed in seeds:
-        for t_out in (LONG, SHORT):
-            runs += [RunConfig("h36m", a, t_out, seed=seed) for a in avail.get("h36m", [])]
-            if avail.get("cmu"):
-                runs.append(RunConfig("cmu", POOLED, t_out, stats="pooled", seed=seed))
-        runs += [RunConfig("cmu", a, LONG, seed=seed) for a in cmu_per_action]
-        if "eating" in avail.get("h36m", []):
-            runs.append(RunConfig("h36m", "eating", LONG, variant="no_branches", seed=seed))
-    return runs
 
 
 SHORT_METRICS = ("80ms", "160ms", "240ms", "320ms", "400ms", "MoF10")
@@ -127,7 +106,6 @@ def cmu_per_action_actions(root: str | Path, avail: dict[str, list[str]]) -> tup
     return tuple(a for a in avail["cmu"] if a in own)
 
 
-TABLE2_ACTIONS = ("eating", "smoking", "discussion")
 TABLE2_METRICS = ("80ms", "160ms", "240ms", "320ms", "400ms")
 
 

@@ -13,6 +13,8 @@ SOURCES = {
     "table1b": "Guo & Choi 2019, Table 1(b) (short-term MoF, 10 frames)",
     "table2": "Guo & Choi 2019, Table 2",
     "zero_velocity": "Martinez et al. 2017, Table 1 (zero-velocity row)",
+    "table3": "Guo & Choi 2019, Table 3 (long-term MoF averaged over all 15 / 8 actions)",
+    "table4": "Guo & Choi 2019, Table 4 (long-term MoF averaged over all actions, noisy train and test)",
 }
 
 # method: per-action values in column order, then "average", "std"
@@ -56,6 +58,22 @@ _T2 = {
 _ZV = {"walking": "0.39 0.68 0.99 1.15", "eating": "0.27 0.48 0.73 0.86",
        "smoking": "0.26 0.48 0.97 0.95", "discussion": "0.31 0.67 0.94 1.04"}
 
+# Table 3: variant -> (H3.6M, CMU) averages; labels as in plan.TABLE3
+_T3 = {
+    "full": (1.17, 0.89), "w long prior": (1.19, 0.87), "w tanh": (1.19, 0.92),
+    "w/o residual connection": (2.48, 1.77), "w/o branches": (1.23, 0.94),
+    "w/o branches, w/o LReLUs": (1.47, 1.08), "w/o branches, w/o LReLUs, w/o dropout": (1.53, 1.16),
+    "SkelNet UD": (1.19, 0.93), "SkelNet LR": (1.21, 0.94),
+}
+# Table 4: method -> {dataset: values at noise 0.1 / 0.3 / 0.5}; the CMU pair of values per
+# column is assigned CSS then SkelNet (PROTOCOL §10: the extraction is ambiguous there)
+_T4 = {
+    "RRNN": {"h36m": (1.65, 1.74, 1.87)},
+    "CSS": {"h36m": (1.26, 1.50, 1.82), "cmu": (1.03, 1.21, 1.50)},
+    "SkelNet": {"h36m": (1.24, 1.50, 1.80), "cmu": (0.93, 1.15, 1.41)},
+}
+T4_PARAMETERS = {"RRNN": "≈0.5m", "CSS": "≈9m", "SkelNet": "≈0.3m"}
+
 _ACTIONS = {"h36m": H36M_ACTIONS, "cmu": CMU_ACTIONS}
 
 
@@ -85,6 +103,10 @@ PAPER = {
     "table1b": _mof_table(_T1B, "MoF10"),
     "table2": _horizon_table(_T2, ("80ms", "160ms", "240ms", "320ms", "400ms")),
     "zero_velocity": _horizon_table({"zero-velocity": _ZV}, ("80ms", "160ms", "320ms", "400ms")),
+    "table3": {(d, label, "average", "MoF25"): v for label, pair in _T3.items()
+               for d, v in zip(("h36m", "cmu"), pair)},
+    "table4": {(d, method, "average", f"noise {level}"): v for method, by in _T4.items()
+               for d, values in by.items() for level, v in zip((0.1, 0.3, 0.5), values)},
 }
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from .kinematics import SKELETONS, Skeleton, forward_kinematics
-from .parts import get_partition
+from .data.parts import get_partition
 
 PART_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd"]
 
@@ -170,6 +170,86 @@ def plot_prediction(observed: np.ndarray, target: np.ndarray, pred: np.ndarray, 
             draw_pose(ax, p, skeleton, color="#d62728" if name == "prediction" else "#333333",
                       shift=(len(obs) + i) * width, lw=1.5)
         ax.set_title(f"{name} (grey: observed; then every {every * 40} ms)", fontsize=9, loc="left")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def plot_noise(curves: pd.DataFrame, paper: dict | None = None, title: str = "") -> plt.Figure:
+    """Table 4 as a figure: error against noise level, one panel per dataset, one line per
+    method (ours solid; ``paper``: {dataset: {method: {level: value}}} as dashed markers)."""
+    datasets = list(dict.fromkeys(curves["dataset"]))
+    fig, axes = plt.subplots(1, len(datasets), figsize=(5 * len(datasets), 3.6), squeeze=False)
+    for ax, dataset in zip(axes[0], datasets):
+        sel = curves[curves.dataset == dataset]
+        for method, grp in sel.groupby("method", sort=False):
+            ax.plot(grp.level, grp.value, "o-", label=method)
+        for method, values in (paper or {}).get(dataset, {}).items():
+            ax.plot(list(values), list(values.values()), "x--", label=f"{method} (paper)")
+        ax.set_title(dataset)
+        ax.set_xlabel("noise level (Table 4 value)")
+        ax.set_ylabel("long-term MoF (rad)")
+        ax.legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def plot_part_grid(curves: dict[str, dict[str, dict[str, np.ndarray]]], title: str = "") -> plt.Figure:
+    """Figure 2 for many actions: one row per action, one column per body part (and the
+    complete pose), one line per method. ``curves``: action -> method -> part -> curve."""
+    actions = list(curves)
+    methods = list(curves[actions[0]])
+    parts = list(curves[actions[0]][methods[0]])
+    fig, axes = plt.subplots(len(actions), len(parts), figsize=(2.6 * len(parts), 1.9 * len(actions)),
+                             squeeze=False, sharex=True)
+    for row, action in zip(axes, actions):
+        for ax, part in zip(row, parts):
+            for m in methods:
+                c = curves[action][m][part]
+                ax.plot((np.arange(len(c)) + 1) * 40, c, label=m, lw=1)
+            ax.tick_params(labelsize=6)
+        row[0].set_ylabel(action, fontsize=8)
+    for ax, part in zip(axes[0], parts):
+        ax.set_title(part.replace("_", " "), fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("ms", fontsize=7)
+    axes[0][0].legend(fontsize=6)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def plot_part_gain(gains: dict[str, pd.DataFrame], title: str = "") -> plt.Figure:
+    """Heatmaps of (without branches - SkelNet) per action and part; > 0: branches help.
+    ``gains``: panel label -> DataFrame (actions x parts)."""
+    fig, axes = plt.subplots(1, len(gains), figsize=(4.8 * len(gains), 0.35 * max(len(g) for g in gains.values()) + 1.8),
+                             squeeze=False)
+    vmax = max(float(np.nanmax(np.abs(g.values))) for g in gains.values()) or 1.0
+    for ax, (label, g) in zip(axes[0], gains.items()):
+        im = ax.imshow(g.values, cmap="RdBu", vmin=-vmax, vmax=vmax, aspect="auto")
+        ax.set_xticks(range(g.shape[1]), [c.replace("_", " ") for c in g.columns], rotation=45,
+                      ha="right", fontsize=7)
+        ax.set_yticks(range(g.shape[0]), g.index, fontsize=7)
+        for (i, j), v in np.ndenumerate(g.values):
+            ax.text(j, i, f"{v:+.2f}", ha="center", va="center", fontsize=6)
+        ax.set_title(label, fontsize=9)
+    fig.colorbar(im, ax=list(axes[0]), shrink=0.8, label="MoF without branches - SkelNet (rad)")
+    fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def plot_convergence(table: pd.DataFrame, title: str = "") -> plt.Figure:
+    """Each row's average long-term MoF at every study snapshot, one panel per dataset."""
+    datasets = list(dict.fromkeys(table["dataset"]))
+    fig, axes = plt.subplots(1, len(datasets), figsize=(5.5 * len(datasets), 3.8), squeeze=False)
+    for ax, dataset in zip(axes[0], datasets):
+        for row, grp in table[table.dataset == dataset].groupby("row", sort=False):
+            ax.plot(grp.iteration, grp.average, "o-", label=row, lw=1, ms=3)
+        ax.set_title(dataset)
+        ax.set_xlabel("training iteration")
+        ax.set_ylabel("average long-term MoF (rad)")
+    axes[0][-1].legend(fontsize=6, bbox_to_anchor=(1.02, 1), loc="upper left")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig

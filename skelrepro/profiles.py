@@ -1,9 +1,10 @@
 """Profiles: how much work a regeneration does. They change budgets and data, never code.
 
 - ``smoke``: the embedded synthetic data, a few iterations: seconds, for CI and a first look.
-- ``cpu``: the real data, every evaluable action, half the paper's budget: about 1.5-2 h of
-  training on a 2-core machine (snapshots of the same runs the paper budget continues).
-- ``paper``: the real data at the paper's budget (30,000 iterations).
+- ``cpu``: the real data, every evaluable action, half the paper's budget for the headline
+  SkelNet tables (snapshots of the same runs the paper budget continues) and a smaller one
+  for the ablation and robustness studies (Tables 3, 4), whose rows say so.
+- ``paper``: the real data at the paper's budget (30,000 iterations) for every table.
 """
 from __future__ import annotations
 
@@ -20,14 +21,24 @@ class Profile:
     seeds: tuple[int, ...]
     protocols: tuple[str, ...]  # test protocols reported
     snapshots: tuple[int, ...] = ()  # extra snapshots kept while training
+    study_iterations: int = 0  # Tables 3 and 4 (ablations, noise), per run
+    study_snapshots: tuple[int, ...] = ()
 
 
 PROFILES = {
-    "smoke": Profile("smoke", True, 60, (0,), ("srnn8", "win256")),
+    "smoke": Profile("smoke", True, 60, (0,), ("srnn8", "win256"),
+                     study_iterations=20, study_snapshots=(10,)),
+    # studies: 4,000 iterations. The previous trainer's full-model snapshots put the H3.6M
+    # long-term average at 1.197 / 1.181 / 1.187 after 5k / 10k / 15k, and 4k is what lets
+    # Tables 3 and 4 (about 150 runs) train in under 2 h on 2 cores; the snapshots every
+    # 1,000 show in notebook 05 whether the variants' ranking is still moving there.
     "cpu": Profile("cpu", False, 15_000, (0,), ("srnn8", "win256"),
-                   snapshots=(5_000, 10_000, 15_000)),
+                   snapshots=(1_000, 2_000, 3_000, 4_000, 5_000, 10_000, 15_000),
+                   study_iterations=4_000, study_snapshots=(1_000, 2_000, 3_000)),
     "paper": Profile("paper", False, PAPER_ITERATIONS, (0,), ("srnn8", "win256"),
-                     snapshots=(5_000, 10_000, 15_000, 20_000, 25_000)),
+                     snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
+                     study_iterations=PAPER_ITERATIONS,
+                     study_snapshots=(5_000, 10_000, 15_000, 20_000, 25_000)),
 }
 
 

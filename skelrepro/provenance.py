@@ -23,6 +23,24 @@ def _git(*args: str) -> str:
         return ""
 
 
+def repo_path(path: str | Path) -> Path:
+    """A path as given: absolute stays, relative is relative to the repository root."""
+    path = Path(path).expanduser()
+    return path if path.is_absolute() else REPO / path
+
+
+def display_path(path: str | Path) -> str:
+    """How a path is recorded: relative to the repository where possible, so results
+    carry no machine's layout."""
+    path = Path(path)
+    if not path.is_absolute():
+        return path.as_posix()
+    try:
+        return Path(os.path.relpath(path.resolve(), REPO)).as_posix()
+    except ValueError:  # another drive
+        return path.as_posix()
+
+
 def provenance(profile: str, data_root: str | Path, seeds, started: float, **extra) -> dict:
     """``started``: time.time() when the table's work began."""
     dirty = _git("status", "--porcelain", "--untracked-files=no", "--", "skelrepro", "notebooks")
@@ -31,7 +49,7 @@ def provenance(profile: str, data_root: str | Path, seeds, started: float, **ext
         "commit": (_git("rev-parse", "--short=12", "HEAD") or "unknown") + ("+dirty" if dirty else ""),
         "profile": profile,
         "data": ("synthetic " if is_synthetic(root) else "") + data_id(root),
-        "data_path": str(root.resolve()),
+        "data_path": "synthetic" if is_synthetic(root) else display_path(root),
         "seeds": list(seeds),
         "wall_s": round(time.time() - started, 1),
         "machine": f"{platform.machine()} {os.cpu_count()} cpus, {platform.system()}",

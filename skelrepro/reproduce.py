@@ -4,9 +4,9 @@
     python -m skelrepro.reproduce --profile cpu --data ../shared/data  # real data, ~1 h
     python -m skelrepro.reproduce --profile paper --data ../shared/data
 
-Each notebook receives the same parameters (profile, data_dir, out_dir, device, jobs) and
-writes its tables and figures under ``out_dir``; the executed copies go to
-``out_dir/executed``. A failing notebook stops the run with a non-zero exit status.
+Each notebook receives the same parameters (profile, data_dir, out_dir, device, jobs; the
+paths relative to the repository) and writes its tables and figures under ``out_dir``; the
+executed copies go to ``out_dir/executed``. A failing notebook stops the run with a non-zero exit status.
 """
 from __future__ import annotations
 
@@ -15,45 +15,27 @@ import sys
 import time
 from pathlib import Path
 
+from .context import context
 from .data.io import DataError
-from .data.synthetic import default_synthetic_root, write_synthetic
-from .experiments import available
-from .profiles import get_profile
+from .provenance import REPO, display_path
 
-REPO = Path(__file__).resolve().parent.parent
 NOTEBOOKS = REPO / "notebooks"
 
 
-def resolve_data(profile: str, data_dir: str | None) -> Path:
-    """The data folder a profile runs on: the user's, or the generated synthetic one."""
-    if data_dir:
-        path = Path(data_dir).expanduser()
-        if not path.is_dir():
-            raise DataError(f"{path}: data folder not found")
-        if not any(available(path).values()):
-            raise DataError(f"{path}: no evaluable Human3.6M or CMU action found (expected "
-                            f"{path}/h3.6m/dataset/S5/... or {path}/cmu_mocap/test/...)")
-        return path.resolve()
-    if get_profile(profile).synthetic:
-        return write_synthetic(default_synthetic_root())
-    raise DataError(f"profile {profile!r} runs on real data: pass --data PATH "
-                    "(a folder holding h3.6m/dataset and/or cmu_mocap)")
+def run(profile: str, data_dir: str | None, out_dir: str | None,
+        notebooks: list[str] | None = None, device: str = "cpu", jobs: int = 2) -> list[Path]:
+    """Execute the notebooks (all, or those named) in order; returns the executed copies.
 
-
-def resolve_out(profile: str, out_dir: str | Path | None) -> Path:
-    """Default output: results/ for real profiles, build/smoke for smoke (never results/)."""
-    if out_dir:
-        return Path(out_dir).expanduser().resolve()
-    return REPO / ("build/smoke" if get_profile(profile).synthetic else "results")
-
-
-def run(profile: str, data_dir: str | None, out_dir: Path, notebooks: list[str] | None = None,
-        device: str = "cpu", jobs: int = 2) -> list[Path]:
+    ``data_dir`` / ``out_dir`` are as the user typed them (relative to the current folder);
+    the notebooks receive them relative to the repository, so nothing records this
+    machine's absolute layout.
+    """
     import papermill
 
-    data = resolve_data(profile, data_dir)
-    out_dir = resolve_out(profile, out_dir)
-    executed = out_dir / "executed"
+    data = display_path(Path(data_dir).expanduser().resolve()) if data_dir else None
+    out = display_path(Path(out_dir).expanduser().resolve()) if out_dir else None
+    ctx = context(profile, data, out, device, jobs)  # validates before anything runs
+    executed = ctx.out_dir / "executed"
     executed.mkdir(parents=True, exist_ok=True)
     paths = sorted(NOTEBOOKS.glob("[0-9][0-9]_*.ipynb"))
     if notebooks:
@@ -67,7 +49,7 @@ def run(profile: str, data_dir: str | None, out_dir: Path, notebooks: list[str] 
         papermill.execute_notebook(
             str(nb), str(executed / nb.name), kernel_name="python3", cwd=str(NOTEBOOKS),
             progress_bar=False,
-            parameters={"profile": profile, "data_dir": str(data), "out_dir": str(out_dir),
+            parameters={"profile": profile, "data_dir": data, "out_dir": display_path(ctx.out_dir),
                         "device": device, "jobs": jobs},
         )
         print(f"[{profile}] {nb.name} done in {time.time() - start:.1f} s", flush=True)
@@ -87,8 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=2, help="training processes (1 thread each)")
     args = parser.parse_args(argv)
     try:
-        run(args.profile, args.data, resolve_out(args.profile, args.out), args.notebooks,
-            args.device, args.jobs)
+        run(args.profile, args.data, args.out, args.notebooks, args.device, args.jobs)
     except (DataError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

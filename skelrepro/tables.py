@@ -44,22 +44,26 @@ def with_aggregates(rows: list[dict]) -> pd.DataFrame:
 
 
 def attach_paper(df: pd.DataFrame, table: str, methods: dict[str, str],
-                 real_data: bool = True) -> pd.DataFrame:
+                 real_data: bool = True, published_averages: bool = False) -> pd.DataFrame:
     """Fill ``paper``/``delta`` from paper.py; ``methods`` maps our method name to the paper's.
 
     Only the srnn8 protocol on the real data is comparable to the papers (256-window rows
     and synthetic data get none). For ``average``/``std`` the paper column is recomputed
     over the same actions as ours (the paper averages over all of them; we may have fewer).
+    ``published_averages``: the paper prints only averages (Tables 3, 4): the ``average``
+    row gets the published one, over the paper's full action list (the table says so).
     """
     df = df.copy()
 
     def published(row):
         if not real_data or row["protocol"] != "srnn8" or row["method"] not in methods:
             return np.nan
+        if row["action"] in AGGREGATES and not (published_averages and row["action"] == "average"):
+            return np.nan
         v = paper_numbers.lookup(table, row["dataset"], methods[row["method"]], row["action"], row["metric"])
         return np.nan if v is None else v
 
-    df["paper"] = [np.nan if r["action"] in AGGREGATES else published(r) for _, r in df.iterrows()]
+    df["paper"] = [published(r) for _, r in df.iterrows()]
     keys = ["dataset", "protocol", "method", "metric", "t_out"]
     for key, grp in df.groupby(keys, sort=False):
         actions = grp[~grp["action"].isin(AGGREGATES) & grp["value"].notna()]
@@ -100,13 +104,14 @@ def to_markdown(df: pd.DataFrame, title: str) -> str:
 
 
 def write_table(df: pd.DataFrame, name: str, out_dir: str | Path, provenance: dict,
-                title: str | None = None) -> Path:
-    """Write ``tables/<name>.csv``, ``.md`` and ``.provenance.json`` (each atomically)."""
+                title: str | None = None, footer: str = "") -> Path:
+    """Write ``tables/<name>.csv``, ``.md`` (``footer`` appended) and ``.provenance.json``
+    (each atomically)."""
     folder = Path(out_dir) / "tables"
     folder.mkdir(parents=True, exist_ok=True)
     csv_path = folder / f"{name}.csv"
     _atomic_text(csv_path, df.to_csv(index=False, float_format="%.6f"))
-    md = to_markdown(df, title or name)
+    md = to_markdown(df, title or name) + (f"\n{footer.strip()}\n" if footer else "")
     md += "\nProvenance: " + ", ".join(f"{k}={v}" for k, v in provenance.items()
                                        if k in ("commit", "profile", "data", "seeds", "wall_s")) + "\n"
     _atomic_text(folder / f"{name}.md", md)
@@ -128,3 +133,32 @@ def wide(df: pd.DataFrame, dataset: str, protocol: str = "srnn8", with_paper: bo
     out = sel.pivot_table(index="action", columns=["method", "metric"], values="cell",
                           aggfunc="first", sort=False)
     return out
+
+
+def average_view(df: pd.DataFrame, index: tuple[str, ...] = ("method",)) -> pd.DataFrame:
+    """Display view of the ``average`` rows, 'ours (paper)': ``index`` down, the rest of
+    (dataset, method, protocol, metric) across; the compact form of Tables 3 and 4."""
+    sel = df[df["action"] == "average"].copy()
+    sel["cell"] = [f"{v:.3f}" + ("" if pd.isna(p) else f" ({p:.2f})")
+                   for v, p in zip(sel["value"], sel["paper"])]
+    columns = [c for c in ("dataset", "method", "protocol", "metric") if c not in index]
+    return sel.pivot_table(index=list(index), columns=columns, values="cell", aggfunc="first",
+                           sort=False)
+
+
+def write_frame(df: pd.DataFrame, name: str, out_dir: str | Path, provenance: dict,
+                title: str | None = None) -> Path:
+    """Any other table (claims, diagnostics): CSV, a plain Markdown grid and provenance."""
+    folder = Path(out_dir) / "tables"
+    folder.mkdir(parents=True, exist_ok=True)
+    csv_path = folder / f"{name}.csv"
+    _atomic_text(csv_path, df.to_csv(index=False, float_format="%.6f"))
+    fmt = lambda v: f"{v:.3f}" if isinstance(v, float) else str(v)  # noqa: E731
+    lines = [f"# {title or name}", "", "| " + " | ".join(map(str, df.columns)) + " |",
+             "|" + "---|" * len(df.columns)]
+    lines += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in df.itertuples(index=False)]
+    lines += ["", "Provenance: " + ", ".join(f"{k}={v}" for k, v in provenance.items()
+                                            if k in ("commit", "profile", "data", "seeds", "wall_s"))]
+    _atomic_text(folder / f"{name}.md", "\n".join(lines) + "\n")
+    _atomic_text(folder / f"{name}.provenance.json", json.dumps(provenance, indent=2, default=str))
+    return csv_path

@@ -16,6 +16,7 @@ import os
 import zlib
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from functools import lru_cache
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -25,7 +26,7 @@ from tqdm import tqdm
 
 from .data.dataset import MotionData, load
 from .data.specs import get_spec
-from .models.skelnet import StackedSkelNet
+from .models.skelnet import VARIANTS, StackedSkelNet
 from .models.skelnet_backprop import loss_and_grad
 from .protocol import SOURCE_LEN, TrainSampler
 from .runs import POOLED, RunConfig, cache_root, run_dir, snapshot_path
@@ -223,7 +224,8 @@ def plan_groups(runs: list[RunConfig], jobs: int,
     for r in runs:
         key = (r.dataset, r.model, r.t_out, r.train, starts.get(r, 0))
         by_shape.setdefault(key, []).append(r)
-    groups = sorted(by_shape.values(), key=_cost, reverse=True)
+    groups = [chunk for g in by_shape.values() for chunk in _chunks(g)]
+    groups = sorted(groups, key=_cost, reverse=True)
     while jobs > 1 and len(groups[0]) > 1:
         half = (len(groups[0]) + 1) // 2
         split = sorted(groups[1:] + [groups[0][:half], groups[0][half:]], key=_cost, reverse=True)
@@ -233,8 +235,26 @@ def plan_groups(runs: list[RunConfig], jobs: int,
     return groups
 
 
+MAX_STACK_PARAMETERS = 6_000_000  # beyond this the stacked weights spill the cache: measured
+# 18-20 ms per model-iteration up to K = 15 plain SkelNets (5.6M), 38 ms at K = 77
+
+
+def _chunks(group: list[RunConfig]) -> list[list[RunConfig]]:
+    """Split a shape's runs into stacks of at most MAX_STACK_PARAMETERS, evenly."""
+    per_run = _parameters(group[0].variant, group[0].dataset)
+    n = -(-len(group) * per_run // MAX_STACK_PARAMETERS)
+    size = -(-len(group) // n)
+    return [group[i:i + size] for i in range(0, len(group), size)]
+
+
 def _cost(group: list[RunConfig]) -> int:
-    return len(group) * group[0].t_out  # the rollout length dominates an iteration
+    """Work of a group: runs x rollout length x parameters (the matmuls dominate)."""
+    return len(group) * group[0].t_out * _parameters(group[0].variant, group[0].dataset)
+
+
+@lru_cache(maxsize=None)
+def _parameters(variant: str, dataset: str) -> int:
+    return StackedSkelNet(VARIANTS[variant], dataset, 1, [torch.Generator().manual_seed(0)]).n_parameters()
 
 
 def _makespan(groups: list[list[RunConfig]], jobs: int) -> int:

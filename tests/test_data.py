@@ -108,7 +108,7 @@ def test_synthetic_is_deterministic_and_atomic(tmp_path, synthetic_root):
 
 def test_synthetic_motion_differs_by_part(synthetic_root):
     """Walking moves the legs most, eating the right arm: the per-part structure is real."""
-    from skelrepro.parts import get_partition
+    from skelrepro.data.parts import get_partition
     part = get_partition("h36m", "five")
     spread = {}
     for action in ("walking", "eating"):

@@ -1,11 +1,13 @@
 """The papermill runner writes tables with provenance and fails loudly."""
 import json
+import re
 
 import pandas as pd
 import pytest
 
 from skelrepro.data.io import DataError
-from skelrepro.reproduce import main, resolve_data, run
+from skelrepro.context import context
+from skelrepro.reproduce import main, run
 
 
 def test_runner_writes_tables_with_provenance(tmp_path, synthetic_root):
@@ -19,11 +21,24 @@ def test_runner_writes_tables_with_provenance(tmp_path, synthetic_root):
     prov = json.loads((out / "tables/zero_velocity.provenance.json").read_text())
     assert prov["profile"] == "smoke" and prov["data"].startswith("synthetic manifest-")
     assert prov["commit"] and prov["wall_s"] >= 0
+    assert prov["data_path"] == "synthetic"
+
+
+def test_recorded_paths_are_relative_to_the_repository(tmp_path, synthetic_root):
+    """Executed notebooks and provenance carry no absolute path of the machine that ran them."""
+    out = tmp_path / "results"
+    run("smoke", str(synthetic_root), str(out), notebooks=["01"])
+    prov = json.loads((out / "tables/zero_velocity.provenance.json").read_text())
+    assert not prov["data_path"].startswith("/")
+    text = (out / "executed/01_data.ipynb").read_text()
+    for folder in (synthetic_root, out):  # recorded as ../..-relative paths, never absolute
+        assert re.search(r"(?<!\.\.)" + re.escape(str(folder)), text) is None, folder
+    assert "../" in text
 
 
 def test_real_profiles_need_a_data_folder(tmp_path, capsys):
     with pytest.raises(DataError, match="pass --data"):
-        resolve_data("cpu", None)
+        context("cpu", None)
     assert main(["--profile", "cpu", "--data", str(tmp_path / "nope")]) == 2
     assert "data folder not found" in capsys.readouterr().err
     assert main(["--profile", "fast"]) == 2

@@ -10,6 +10,7 @@ import torch
 from skelrepro import experiments as ex
 from skelrepro.data.manifest import data_id
 from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
+from skelrepro.plan import skelnet_runs
 from skelrepro.runs import RunConfig, TrainConfig, snapshot_path
 from skelrepro.models.skelnet_backprop import loss_and_grad
 from skelrepro.train import _autograd_step, _step, plan_groups, train_group
@@ -192,7 +193,7 @@ def test_exported_predictions_rescore_to_the_table(synthetic_root, tmp_path, mon
     monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
     did = data_id(synthetic_root)
     avail = ex.available(synthetic_root)
-    runs = [RunConfig("h36m", "smoking", 25), ex.skelnet_runs(avail, (0,))[4]]  # + the CMU pooled run
+    runs = [RunConfig("h36m", "smoking", 25), skelnet_runs(avail, (0,))[4]]  # + the CMU pooled run
     assert runs[1].dataset == "cmu"
     from skelrepro.train import train_runs
     train_runs(runs, synthetic_root, did, 8, progress=False)

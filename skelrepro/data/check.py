@@ -118,10 +118,16 @@ def trainable_actions(spec: DatasetSpec, root: str | Path) -> list[str]:
             if any(find_motion_file(spec.stem(folder, s)) for s in spec.train_ids(a))]
 
 
-def format_report(reports: list[DatasetReport]) -> str:
+def format_report(reports: list[DatasetReport], root: str | Path | None = None,
+                  label: str | None = None) -> str:
+    """The report as text; folders under ``root`` are shown under ``label`` (the data
+    folder as the user gave it) rather than as this machine's absolute path."""
     lines = []
     for r in reports:
-        lines.append(f"{r.spec.title}: {r.folder}")
+        shown = r.folder
+        if root is not None and label is not None:
+            shown = Path(label) / Path(r.folder).relative_to(Path(root))
+        lines.append(f"{r.spec.title}: {Path(shown).as_posix()}")
         for a in r.actions:
             if a.n_train == 0 and not a.test_ok and len(a.missing) == a.n_train_expected + len(r.spec.test_ids(a.action)):
                 lines.append(f"  {a.action:<18} absent (no file of this action)")

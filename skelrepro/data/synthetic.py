@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..parts import get_partition
+from .parts import get_partition
 from .manifest import MANIFEST, git_blob_sha1
 from .specs import CMU, H36M, DatasetSpec
 
@@ -118,8 +118,6 @@ def is_synthetic(root: str | Path) -> bool:
     return (Path(root) / "SYNTHETIC").is_file()
 
 
-def default_synthetic_root() -> Path:
-    """Where the embedded dataset is generated: the cache folder (see runs.cache_root)."""
-    from ..runs import cache_root
-
-    return cache_root() / f"synthetic-v{VERSION}"
+def synthetic_root_in(cache: Path) -> Path:
+    """Where the embedded dataset is generated inside a cache folder (one per VERSION)."""
+    return Path(cache) / f"synthetic-v{VERSION}"

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .data.specs import DATASETS
+from .specs import DATASETS
 
 
 def _r(a: int, b: int) -> tuple[int, ...]:

@@ -1,0 +1,98 @@
+"""A regeneration's context, resolved once: data, profile, output folder, device.
+
+Every notebook starts with ``ctx = context(profile, data_dir, out_dir, device, jobs)`` and
+passes ``ctx`` on; nothing re-derives the data root, its identity or the evaluable actions.
+Paths are recorded as the user gave them, relative to the repository (``../shared/data``),
+so committed results and executed notebooks carry no machine's layout.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+import torch
+
+from .data.io import DataError
+from .data.manifest import data_id
+from .data.synthetic import is_synthetic, synthetic_root_in, write_synthetic
+from .plan import Job, jobs, table_runs
+from .profiles import Profile, get_profile
+from .runs import RunConfig, cache_root
+from .provenance import REPO, display_path, provenance, repo_path
+from .tables import wide, write_table
+
+@dataclass(frozen=True)
+class Context:
+    profile: Profile
+    root: Path  # the data folder, absolute (for reading)
+    data_label: str  # the data folder as recorded ("../shared/data", or "synthetic")
+    data_id: str
+    synthetic: bool
+    avail: dict[str, list[str]]  # evaluable actions per dataset
+    out_dir: Path
+    device: str = "cpu"
+    jobs: int = 2
+    started: float = field(default_factory=time.time)
+
+    def has(self, dataset: str, action: str | None = None) -> bool:
+        acts = self.avail.get(dataset, [])
+        return bool(acts) if action is None else action in acts
+
+    def runs(self, table: str) -> list[RunConfig]:
+        """The runs behind one of notebook 02's tables or figures (plan.table_runs)."""
+        from .experiments import cmu_per_action_actions
+        return table_runs(table, self.avail, self.profile, cmu_per_action_actions(self.root, self.avail))
+
+    def jobs_for(self, *tables: str) -> list[Job]:
+        from .experiments import cmu_per_action_actions
+        return jobs(tables, self.avail, self.profile, cmu_per_action_actions(self.root, self.avail))
+
+    def train(self, *tables: str, progress: bool = False) -> None:
+        """Train (or find in the cache) every run ``tables`` need, and say how many."""
+        from .train import train_runs
+        for job in self.jobs_for(*tables):
+            train_runs(list(job.runs), self.root, self.data_id, job.iterations, job.snapshots,
+                       device=self.device, jobs=self.jobs, progress=progress)
+            print(f"{job.table}: {len(job.runs)} runs at {job.iterations:,} iterations, "
+                  f"trained or found in the cache")
+
+    def provenance(self, table: str, **extra) -> dict:
+        return provenance(self.profile.name, self.root, self.profile.seeds, self.started,
+                          table=table, **extra)
+
+    def publish(self, df: pd.DataFrame, name: str, title: str, footer: str = "",
+                **extra) -> list[pd.DataFrame]:
+        """Write ``tables/<name>.{csv,md,provenance.json}`` and return the display views
+        (one per dataset present; the notebook shows them)."""
+        write_table(df, name, self.out_dir, self.provenance(name, **extra), title=title,
+                    footer=footer)
+        return [wide(df, d) for d in dict.fromkeys(df["dataset"])]
+
+
+def context(profile: str, data_dir: str | None = None, out_dir: str | None = None,
+            device: str = "cpu", jobs: int = 2) -> Context:
+    """Resolve once: the data folder (``data_dir``, or the generated synthetic data for a
+    synthetic profile), its identity and evaluable actions, and the output folder
+    (``out_dir``, default results/ for real data, build/smoke for synthetic)."""
+    from .experiments import available
+    prof = get_profile(profile)
+    torch.set_num_threads(1)
+    if data_dir:
+        root = repo_path(data_dir)
+        if not root.is_dir():
+            raise DataError(f"{display_path(root)}: data folder not found")
+        label = display_path(data_dir)
+    elif prof.synthetic:
+        root, label = write_synthetic(synthetic_root_in(cache_root())), "synthetic"
+    else:
+        raise DataError(f"profile {profile!r} runs on real data: pass --data PATH "
+                        "(a folder holding h3.6m/dataset and/or cmu_mocap)")
+    avail = available(root)
+    if not any(avail.values()):
+        raise DataError(f"{label}: no evaluable Human3.6M or CMU action found (expected "
+                        f"{label}/h3.6m/dataset/S5/... or {label}/cmu_mocap/test/...)")
+    out = repo_path(out_dir) if out_dir else REPO / ("build/smoke" if prof.synthetic else "results")
+    return Context(prof, root.resolve(), label, data_id(root), is_synthetic(root), avail,
+                   out, device, jobs)

@@ -1,0 +1,149 @@
+"""Which training runs each table needs, and for how many iterations.
+
+One place, used by the notebooks (each trains what its tables lack) and by
+``python -m skelrepro train`` (which trains ahead for every table), so both always agree.
+A :class:`Job` is a table's runs with the budget its rows report; runs shared by several
+tables (the full SkelNet of Table 1a is also Table 3's "full" and Table 4's clean column)
+are one run in the cache, read at each table's own budget.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .profiles import Profile
+from .runs import POOLED, RunConfig
+
+LONG, SHORT = 25, 10
+
+# Table 3 of the paper, in its row order: label -> variant (models/skelnet.py VARIANTS)
+TABLE3 = {
+    "full": "skelnet",
+    "w long prior": "long_prior",
+    "w tanh": "tanh",
+    "w/o residual connection": "no_residual",
+    "w/o branches": "no_branches",
+    "w/o branches, w/o LReLUs": "no_branches_no_lrelu",
+    "w/o branches, w/o LReLUs, w/o dropout": "no_branches_no_lrelu_no_dropout",
+    "SkelNet UD": "ud",
+    "SkelNet LR": "lr",
+}
+# Our extra rows: where the official code and the paper's text disagree (PROTOCOL §9 #1, #2)
+TABLE3_EXTRA = {
+    "paper widths 64-128-64 (ours)": "paper_widths",
+    "no act./dropout after the shared layer (ours)": "no_final_act",
+}
+
+NOISE_LEVELS = (0.1, 0.3, 0.5)  # Table 4's values, in normalized space
+# How a Table 4 value becomes the noise's standard deviation: the official code draws
+# normal(0, value), i.e. value = std (headline); the paper's text calls it a variance.
+NOISE_READINGS = {"std": lambda v: v, "variance": math.sqrt}
+
+
+@dataclass(frozen=True)
+class Job:
+    table: str
+    runs: tuple[RunConfig, ...]
+    iterations: int  # the snapshot the table reports
+    snapshots: tuple[int, ...] = ()  # extra snapshots kept on the way
+
+
+def noise_std(level: float, reading: str) -> float:
+    try:
+        return round(NOISE_READINGS[reading](level), 12)
+    except KeyError:
+        raise ValueError(f"unknown noise reading {reading!r}; known: {', '.join(NOISE_READINGS)}") from None
+
+
+def headline_run(dataset: str, action: str, t_out: int, seed: int, **kw) -> RunConfig:
+    """SkelNet's regime: H3.6M one model per action with its own statistics; CMU one model
+    on every action with pooled statistics (pass ``action=POOLED``)."""
+    stats = "pooled" if action == POOLED else "per_action"
+    return RunConfig(dataset, action, t_out, stats=stats, seed=seed, **kw)
+
+
+def study_runs(avail: dict[str, list[str]], seeds: tuple[int, ...], **kw) -> list[RunConfig]:
+    """Long-term runs in the headline regime for every evaluable H3.6M action and pooled CMU."""
+    runs = []
+    for seed in seeds:
+        runs += [headline_run("h36m", a, LONG, seed, **kw) for a in avail.get("h36m", [])]
+        if avail.get("cmu"):
+            runs.append(headline_run("cmu", POOLED, LONG, seed, **kw))
+    return runs
+
+
+def skelnet_runs(avail: dict[str, list[str]], seeds: tuple[int, ...],
+                 cmu_per_action: tuple[str, ...] = ()) -> list[RunConfig]:
+    """Every run of the SkelNet tables (1a, 1b, 2) and Figure 2 (notebook 02).
+
+    Plus long-term per-action CMU models for ``cmu_per_action`` (a second, labelled row).
+    """
+    runs: list[RunConfig] = []
+    for seed in seeds:
+        for t_out in (LONG, SHORT):
+            runs += [headline_run("h36m", a, t_out, seed) for a in avail.get("h36m", [])]
+            if avail.get("cmu"):
+                runs.append(headline_run("cmu", POOLED, t_out, seed))
+        runs += [RunConfig("cmu", a, LONG, seed=seed) for a in cmu_per_action]
+        if "eating" in avail.get("h36m", []):
+            runs.append(RunConfig("h36m", "eating", LONG, variant="no_branches", seed=seed))
+    return runs
+
+
+def ablation_runs(avail: dict[str, list[str]], seeds: tuple[int, ...]) -> list[RunConfig]:
+    """Table 3 (and Figure 2 on every action): every variant, long-term."""
+    variants = list(TABLE3.values()) + list(TABLE3_EXTRA.values())
+    return [r for v in variants for r in study_runs(avail, seeds, variant=v)]
+
+
+def robustness_runs(avail: dict[str, list[str]], seeds: tuple[int, ...],
+                    readings: tuple[str, ...] = tuple(NOISE_READINGS)) -> list[RunConfig]:
+    """Table 4: SkelNet trained (and tested) with input noise; noise 0 is the clean run."""
+    sigmas = dict.fromkeys([0.0] + [noise_std(v, r) for r in readings for v in NOISE_LEVELS])
+    return [r for s in sigmas for r in study_runs(avail, seeds, noise_std=s)]
+
+
+TABLE2_ACTIONS = ("eating", "smoking", "discussion")
+
+
+def table_runs(table: str, avail: dict[str, list[str]], profile: Profile,
+               cmu_per_action: tuple[str, ...] = ()) -> list[RunConfig]:
+    """The runs one of notebook 02's outputs reads (all trained by the ``skelnet`` job)."""
+    runs = skelnet_runs(avail, profile.seeds, cmu_per_action)
+    pick = {
+        "table1a": lambda r: r.variant == "skelnet" and r.t_out == LONG,
+        "table1b": lambda r: r.variant == "skelnet" and r.t_out == SHORT,
+        "table2": lambda r: (r.variant == "skelnet" and r.t_out == SHORT and r.dataset == "h36m"
+                             and r.action in TABLE2_ACTIONS),
+        "figure2": lambda r: r.dataset == "h36m" and r.action == "eating" and r.t_out == LONG,
+        # the headline rows only (the CMU per-action models are a second, labelled row)
+        "table1a_test_selection": lambda r: (r.variant == "skelnet" and r.t_out == LONG
+                                             and (r.dataset == "h36m" or r.action == POOLED)),
+    }
+    if table not in pick:
+        raise ValueError(f"unknown table {table!r}; known: {', '.join(pick)}")
+    return [r for r in runs if pick[table](r) and r.seed in profile.seeds]
+
+
+def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
+         cmu_per_action: tuple[str, ...] = ()) -> list[Job]:
+    """The training a set of tables needs under ``profile``, in the order given.
+
+    ``table4`` is Table 4 with the noise value read as a standard deviation (the code's
+    reading, the headline); ``table4_variance`` the same study with the paper's word
+    "variance" taken literally (std = sqrt(value))."""
+    out = []
+    study = (profile.study_iterations, profile.study_snapshots)
+    for table in tables:
+        if table == "skelnet":
+            out.append(Job(table, tuple(skelnet_runs(avail, profile.seeds, cmu_per_action)),
+                           profile.iterations, profile.snapshots))
+        elif table == "table3":
+            out.append(Job(table, tuple(ablation_runs(avail, profile.seeds)), *study))
+        elif table in ("table4", "table4_variance"):
+            reading = "variance" if table.endswith("variance") else "std"
+            out.append(Job(table, tuple(robustness_runs(avail, profile.seeds, (reading,))), *study))
+        else:
+            raise ValueError(f"unknown table {table!r}; known: skelnet, table3, table4, "
+                             "table4_variance")
+    return out

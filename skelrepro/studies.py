@@ -1,0 +1,302 @@
+"""Tables 3 and 4: the ablations and the noise study, and how much of a difference is noise.
+
+Both studies are long-term (25 frames) in the headline regime (H3.6M one model per action,
+CMU one pooled model), trained to the profile's study budget. Noise is applied by the
+harness, in training (``train.py``) and in evaluation (``evaluation.test_noise``), never
+inside a model, so any predictor can be put through Table 4.
+
+Eight test windows are few: :func:`paired_difference` compares two methods window by
+window on the same windows and bootstraps over windows, so a claim can be checked against
+the 256-window protocol rather than read off the 8-window averages.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .baselines import zero_velocity
+from .context import Context
+from .evaluation import Evaluation, evaluate
+from .experiments import eval_data, evaluate_runs
+from .data.parts import get_partition
+from .plan import LONG, NOISE_LEVELS, TABLE3, TABLE3_EXTRA, noise_std, study_runs
+from .tables import attach_paper, summary_rows, with_aggregates
+from .train import _parameters
+
+METRIC = "MoF25"
+
+
+def budget_note(ctx: Context, iteration: int) -> str:
+    headline = ctx.profile.iterations
+    extra = "" if iteration == headline else f"; the headline tables use {headline:,}"
+    return f"{iteration:,} iterations ({ctx.profile.name} profile study budget{extra}), last model"
+
+
+def regime_note(dataset: str) -> str:
+    return ("one model per action, per-action stats" if dataset == "h36m"
+            else "one model on all actions, pooled stats")
+
+
+# ------------------------------------------------------------------ Table 3
+def ablation_evaluations(ctx: Context, iteration: int, protocol: str) -> dict[str, dict]:
+    """label -> {(dataset, action): Evaluation} for every Table 3 row (and our extra rows)."""
+    out = {}
+    for label, variant in {**TABLE3, **TABLE3_EXTRA}.items():
+        evals = evaluate_runs(study_runs(ctx.avail, ctx.profile.seeds[:1], variant=variant),
+                              ctx.root, ctx.avail, iteration, protocol, ctx.device)
+        out[label] = {(run.dataset, action): ev for (run, action), ev in evals.items()}
+    return out
+
+
+def ablation_table(ctx: Context, evaluations: dict[str, dict[str, dict]], iteration: int) -> pd.DataFrame:
+    """Tidy Table 3: per variant, dataset and action the long-term MoF; averages beside the
+    paper's (over all of its actions). ``evaluations``: protocol -> ablation_evaluations."""
+    rows = []
+    for protocol, by_label in evaluations.items():
+        for label, evals in by_label.items():
+            variant = {**TABLE3, **TABLE3_EXTRA}[label]
+            for (dataset, action), ev in evals.items():
+                note = (f"variant {variant}, {_parameters(variant, dataset):,} parameters; "
+                        f"{regime_note(dataset)}; {budget_note(ctx, iteration)}")
+                rows += summary_rows(dataset, protocol, label, action, {METRIC: ev.summary()[METRIC]},
+                                     LONG, len(ev.windows), (METRIC,), note=note)
+    return attach_paper(with_aggregates(rows), "table3", {k: k for k in TABLE3},
+                        real_data=not ctx.synthetic, published_averages=True)
+
+
+def parameter_table(datasets: tuple[str, ...]) -> pd.DataFrame:
+    """Parameters of every Table 3 row, per dataset (masked-out layer-1 entries excluded)."""
+    return pd.DataFrame([{"row": label, "variant": variant,
+                          **{d: _parameters(variant, d) for d in datasets}}
+                         for label, variant in {**TABLE3, **TABLE3_EXTRA}.items()]).set_index("row")
+
+
+# paper claim -> (the variant the paper says is better, the one it says is worse)
+CLAIMS = {
+    "the residual connection is essential": ("full", "w/o residual connection"),
+    "branches help": ("full", "w/o branches"),
+    "LReLUs help (no branches)": ("w/o branches", "w/o branches, w/o LReLUs"),
+    "dropout helps (no branches, no LReLUs)": ("w/o branches, w/o LReLUs",
+                                               "w/o branches, w/o LReLUs, w/o dropout"),
+    "five parts beat UD": ("full", "SkelNet UD"),
+    "five parts beat LR": ("full", "SkelNet LR"),
+    "LReLU beats tanh": ("full", "w tanh"),
+    "the long prior does not help": ("full", "w long prior"),
+}
+
+
+def paired_difference(better: dict, worse: dict, n_boot: int = 2000, seed: int = 0) -> dict:
+    """Mean over actions of (worse - better) long-term MoF, compared window by window.
+
+    ``better``/``worse``: {(dataset, action): Evaluation} on the same windows. The 95%
+    interval resamples each action's windows with replacement (paired: the same windows
+    for both), so it measures how much the test windows alone can move the difference;
+    it says nothing about training seeds.
+    """
+    rng = np.random.default_rng(seed)
+    keys = sorted(set(better) & set(worse))
+    per_action, boots = [], np.zeros(n_boot)
+    for key in keys:
+        d = worse[key].errors.mean(axis=1) - better[key].errors.mean(axis=1)  # (W,) per window
+        if not np.array_equal(worse[key].windows.starts, better[key].windows.starts):
+            raise ValueError(f"{key}: the two evaluations use different windows")
+        per_action.append(d.mean())
+        boots += d[rng.integers(0, len(d), (n_boot, len(d)))].mean(axis=1)
+    boots /= max(len(keys), 1)
+    lo, hi = np.quantile(boots, [0.025, 0.975])
+    return {"difference": float(np.mean(per_action)), "ci_low": float(lo), "ci_high": float(hi),
+            "actions": len(keys), "windows": len(next(iter(better.values())).windows) if keys else 0}
+
+
+def claims_table(evaluations: dict[str, dict[str, dict]]) -> pd.DataFrame:
+    """Each ablation claim of the paper, per dataset and protocol: the difference (worse -
+    better, > 0 = as the paper claims), its 95% window-bootstrap interval and a verdict."""
+    rows = []
+    for claim, (better, worse) in CLAIMS.items():
+        for protocol, by_label in evaluations.items():
+            for dataset in dict.fromkeys(k[0] for k in by_label[better]):
+                pick = lambda label: {k: v for k, v in by_label[label].items() if k[0] == dataset}  # noqa: E731
+                r = paired_difference(pick(better), pick(worse))
+                verdict = ("supported" if r["ci_low"] > 0 else "contradicted" if r["ci_high"] < 0
+                           else "not resolved by these windows")
+                rows.append({"claim": claim, "dataset": dataset, "protocol": protocol,
+                             "better": better, "worse": worse, **r, "verdict": verdict})
+    return pd.DataFrame(rows)
+
+
+def claims_view(claims: pd.DataFrame) -> pd.DataFrame:
+    """One row per claim and dataset: srnn8 and win256 side by side."""
+    cell = claims.assign(cell=[f"{d:+.3f} [{lo:+.3f}, {hi:+.3f}] {v}" for d, lo, hi, v in
+                               zip(claims.difference, claims.ci_low, claims.ci_high, claims.verdict)])
+    return cell.pivot_table(index=["claim", "dataset"], columns="protocol", values="cell",
+                            aggfunc="first", sort=False)
+
+
+def part_errors(evals: dict, dataset: str) -> pd.DataFrame:
+    """Per action and body part, the long-term MoF restricted to that part's joints."""
+    partition = get_partition(dataset, "five")
+    rows = []
+    for (ds, action), ev in evals.items():
+        if ds == dataset:
+            curves = ev.part_curves(partition)
+            rows.append({"action": action, **{p: float(c.mean()) for p, c in curves.items()}})
+    return pd.DataFrame(rows).set_index("action")
+
+
+def convergence_table(ctx: Context, iterations: tuple[int, ...], protocol: str) -> pd.DataFrame:
+    """Diagnostic, not a selection: each Table 3 row's average at every study snapshot."""
+    rows = []
+    for it in iterations:
+        for label, evals in ablation_evaluations(ctx, it, protocol).items():
+            for dataset in dict.fromkeys(k[0] for k in evals):
+                values = [ev.summary()[METRIC] for k, ev in evals.items() if k[0] == dataset]
+                rows.append({"dataset": dataset, "row": label, "iteration": it,
+                             "average": float(np.mean(values)), "actions": len(values)})
+    return pd.DataFrame(rows)
+
+
+# ------------------------------------------------------------------ Table 4
+def method_name(reading: str) -> str:
+    return "SkelNet (ours)" if reading == "std" else "SkelNet (ours, value read as variance)"
+
+
+def zv_name(reading: str) -> str:
+    return "zero-velocity" if reading == "std" else "zero-velocity (value read as variance)"
+
+
+def robustness_evaluations(ctx: Context, iteration: int, protocol: str,
+                           readings: tuple[str, ...]) -> dict:
+    """(method, level) -> {(dataset, action): Evaluation}: SkelNet trained and tested at each
+    noise level (level 0: the clean run), and zero-velocity fed the same noisy seed frames."""
+    out = {}
+    for reading in readings:
+        for level in (0.0,) + NOISE_LEVELS:
+            sigma = noise_std(level, reading) if level else 0.0
+            evals = evaluate_runs(study_runs(ctx.avail, ctx.profile.seeds[:1], noise_std=sigma),
+                                  ctx.root, ctx.avail, iteration, protocol, ctx.device)
+            out[(method_name(reading), level)] = {(r.dataset, a): ev for (r, a), ev in evals.items()}
+            out[(zv_name(reading), level)] = {
+                (d, a): evaluate(eval_data(d, ctx.root, a), a, protocol, LONG, zero_velocity, sigma)
+                for d, acts in ctx.avail.items() for a in acts}
+    return out
+
+
+def robustness_table(ctx: Context, evaluations: dict, iteration: int) -> pd.DataFrame:
+    """Tidy Table 4: metric ``noise <level>`` = long-term MoF with that noise in training and
+    test; ``evaluations``: protocol -> robustness_evaluations."""
+    rows = []
+    for protocol, by_method in evaluations.items():
+        for (method, level), evals in by_method.items():
+            reading = "variance" if "variance" in method else "std"
+            sigma = noise_std(level, reading) if level else 0.0
+            for (dataset, action), ev in evals.items():
+                if method.startswith("zero-velocity"):
+                    note = f"noise std {sigma:.3f} on the observed frames; no training"
+                else:
+                    note = (f"noise std {sigma:.3f} on the inputs in training and test (targets clean); "
+                            f"{regime_note(dataset)}; {budget_note(ctx, iteration)}")
+                rows += summary_rows(dataset, protocol, method, action, {f"noise {level}": ev.summary()[METRIC]},
+                                     LONG, len(ev.windows), (f"noise {level}",), note=note)
+    return attach_paper(with_aggregates(rows), "table4", {method_name("std"): "SkelNet"},
+                        real_data=not ctx.synthetic, published_averages=True)
+
+
+def noise_curves(table: pd.DataFrame, protocol: str = "srnn8") -> pd.DataFrame:
+    """Averages per dataset, method and noise level (the figure's data)."""
+    sel = table[(table.action == "average") & (table.protocol == protocol)].copy()
+    sel["level"] = sel.metric.str.replace("noise ", "").astype(float)
+    return sel[["dataset", "method", "level", "value", "paper"]].reset_index(drop=True)
+
+
+def paper_noise_rows(datasets: tuple[str, ...]) -> dict:
+    """The paper's Table 4 rows as {dataset: {method: {level: value}}} (for the figure)."""
+    from .paper import PAPER
+    out: dict = {}
+    for (dataset, method, _, metric), v in PAPER["table4"].items():
+        if dataset in datasets:
+            out.setdefault(dataset, {}).setdefault(method, {})[float(metric.split()[1])] = v
+    return out
+
+
+def noise_summary(table: pd.DataFrame) -> str:
+    """Computed sentences: SkelNet vs zero-velocity at every level, and the growth with noise."""
+    lines = []
+    for (dataset, protocol), grp in table[table.action == "average"].groupby(["dataset", "protocol"], sort=False):
+        for reading in ("std", "variance"):
+            ours = grp[grp.method == method_name(reading)].set_index("metric")["value"]
+            zv = grp[grp.method == zv_name(reading)].set_index("metric")["value"]
+            if ours.empty:
+                continue
+            ahead = [m for m in ours.index if ours[m] < zv.get(m, np.inf)]
+            lines.append(
+                f"- **{dataset}, {protocol}, value read as {reading}**: SkelNet "
+                f"{ours.iloc[0]:.3f} clean → {ours.iloc[-1]:.3f} at {ours.index[-1]}"
+                f" (+{ours.iloc[-1] - ours.iloc[0]:.3f}); zero-velocity {zv.iloc[0]:.3f} → "
+                f"{zv.iloc[-1]:.3f}; SkelNet ahead of zero-velocity at "
+                f"{len(ahead)}/{len(ours)} levels.")
+    return "\n".join(lines)
+
+
+def part_curve_grid(evals: dict[str, dict], dataset: str, labels: tuple[str, ...]) -> dict:
+    """action -> label -> part -> per-frame error curve (Figure 2 for every action)."""
+    partition = get_partition(dataset, "five")
+    actions = [a for d, a in evals[labels[0]] if d == dataset]
+    return {a: {label: evals[label][(dataset, a)].part_curves(partition) for label in labels}
+            for a in actions}
+
+
+def branch_gains(evaluations: dict[str, dict[str, dict]], dataset: str) -> dict[str, pd.DataFrame]:
+    """Per protocol: (w/o branches - full) per action and part (> 0: the branches help)."""
+    out = {}
+    for protocol, by_label in evaluations.items():
+        full = part_errors(by_label["full"], dataset)
+        flat = part_errors(by_label["w/o branches"], dataset)
+        n = len(next(iter(by_label["full"].values())).windows)
+        out[f"{protocol} ({n} windows)"] = flat - full
+    return out
+
+
+def branch_summary(evaluations: dict[str, dict[str, dict]]) -> str:
+    """Computed sentences: which parts the branches help, on the most windows available."""
+    protocol = "win256" if "win256" in evaluations else next(iter(evaluations))
+    lines = []
+    for dataset in dict.fromkeys(k[0] for k in evaluations[protocol]["full"]):
+        gain = branch_gains({protocol: evaluations[protocol]}, dataset)
+        g = next(iter(gain.values()))
+        mean = g.mean()
+        wins = (g > 0).sum()
+        parts = ", ".join(f"{p.replace('_', ' ')} {mean[p]:+.3f} ({wins[p]}/{len(g)} actions)"
+                          for p in g.columns)
+        helped = [p.replace("_", " ") for p in g.columns if mean[p] > 0 and wins[p] > len(g) / 2]
+        lines.append(f"- **{dataset}, {protocol}**: mean gain of the branches per part: {parts}. "
+                     f"Parts they help on average and in most actions: "
+                     f"{', '.join(helped) if helped else 'none'}.")
+    return "\n".join(lines)
+
+
+def ranking_summary(conv: pd.DataFrame) -> str:
+    """Computed sentences: does the order of the rows still change over the last snapshots?"""
+    lines = []
+    for dataset, grp in conv.groupby("dataset", sort=False):
+        its = sorted(grp.iteration.unique())
+        if len(its) < 2:
+            continue
+        order = {it: list(grp[grp.iteration == it].sort_values("average")["row"]) for it in its[-2:]}
+        a, b = order.values()
+        moved = [r for r in a if a.index(r) != b.index(r)]
+        best = grp[grp.iteration == its[-1]].sort_values("average").iloc[0]
+        change = grp[grp.iteration == its[-1]].set_index("row")["average"] - \
+            grp[grp.iteration == its[-2]].set_index("row")["average"]
+        lines.append(f"- **{dataset}**: from {its[-2]:,} to {its[-1]:,} iterations the rows move by "
+                     f"{change.abs().mean():.3f} on average (largest {change.abs().max():.3f}, "
+                     f"{change.abs().idxmax()}); {len(moved)} of {len(a)} rows change rank"
+                     f"{' (' + ', '.join(moved) + ')' if moved else ''}; best at the end: "
+                     f"{best['row']} ({best['average']:.3f}).")
+    return "\n".join(lines)
+
+
+def parameter_note(datasets: tuple[str, ...]) -> str:
+    """Table 4's parameter column: SkelNet's computed count beside the paper's."""
+    from .paper import T4_PARAMETERS
+    counts = ", ".join(f"{d} {_parameters('skelnet', d):,}" for d in datasets)
+    return f"Parameters (Table 4's last column): SkelNet {counts} (paper: {T4_PARAMETERS['SkelNet']})."
