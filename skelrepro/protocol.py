@@ -22,7 +22,6 @@ from .data.io import DataError
 from .data.specs import SeqId
 
 SOURCE_LEN = 50  # observed frames per window (index 49 = the seed / last observed frame)
-H36M_TEST_SPAN = 150  # SRNN bound: prefix 50 + suffix 100, whatever the horizon
 SRNN_SEED = 1234567890
 PROTOCOLS = {"srnn8": 8, "win256": 256, "all": None}
 
@@ -70,7 +69,7 @@ def test_windows(data: MotionData, action: str, protocol: str, t_out: int,
         raise DataError(f"{spec.title} '{action}': test sequence(s) {absent} not loaded")
     lengths = [len(data.test[s]) for s in seqs]
     if span is None:
-        span = SOURCE_LEN + t_out if spec.test_bound_depends_on_horizon else H36M_TEST_SPAN
+        span = spec.test_span(t_out)
     if span < SOURCE_LEN + t_out:
         raise DataError(f"span {span} is shorter than a window ({SOURCE_LEN + t_out} frames)")
     low = spec.test_start_low

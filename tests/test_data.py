@@ -125,3 +125,26 @@ def test_synthetic_motion_differs_by_part(synthetic_root):
 def test_real_data_used_dims(real_root):
     for spec, action in ((H36M, "walking"), (CMU, "walking")):
         assert tuple(load(spec, real_root, action).used) == spec.used_dims
+
+
+def test_check_refuses_what_the_notebooks_would(synthetic_copy, capsys):
+    """A too-short test file makes its action not evaluable, with the reason, before any
+    notebook tries its windows; differing .txt/.txt.gz copies are an error naming both."""
+    from skelrepro.experiments import available
+    short = synthetic_copy / "h3.6m/dataset/S5/eating_2.txt.gz"
+    rows = gzip.decompress(short.read_bytes()).decode().splitlines()[:300]  # 150 frames at 25 fps
+    short.write_bytes(gzip.compress(("\n".join(rows) + "\n").encode()))
+    (synthetic_copy / "MANIFEST.tsv").unlink()  # (its checksum would flag the file too)
+    assert cli(["data", "check", str(synthetic_copy)]) == 0  # not evaluable is not an error
+    out = capsys.readouterr().out
+    assert "eating             NOT evaluable (test file too short: S5/eating_2 has 150 frames" in out
+    assert "eating" not in available(synthetic_copy)["h36m"]
+    assert "eating" not in {r.spec.name: r for r in check_folder(synthetic_copy)}["h36m"].evaluable
+
+    plain = synthetic_copy / "h3.6m/dataset/S5/walking_1.txt"
+    gz = plain.with_name("walking_1.txt.gz")
+    plain.write_text(gzip.decompress(gz.read_bytes()).decode().replace("0", "1", 1))
+    assert cli(["data", "check", str(synthetic_copy)]) == 1
+    assert "two files for one sequence with different contents" in capsys.readouterr().out
+    with pytest.raises(DataError, match="walking_1.txt and"):
+        load(H36M, synthetic_copy, "walking")

@@ -60,3 +60,26 @@ def test_binary_garbage(tmp_path):
     (tmp_path / "bin.txt").write_bytes(b"\x00\xff\xfe" * 10)
     with pytest.raises(DataError, match="not a text file"):
         read_motion_file(tmp_path / "bin.txt", 5)
+
+
+@pytest.mark.parametrize("row,message", [
+    ("0.5,0.5,0.5,7.0,0.5", "line 2, column 4: exponential-map value 7 is outside +-6.28319"),
+    ("0.5,2e6,0.5,0.5,0.5", "line 2, column 2: root translation value 2e+06 is outside +-100000"),
+])
+def test_values_no_motion_file_holds(tmp_path, row, message):
+    path = write(tmp_path / "odd.txt", f"{ROW}\n{row}\n")
+    with pytest.raises(DataError) as err:
+        read_motion_file(path, 5)
+    assert str(path) in str(err.value) and message in str(err.value)
+
+
+def test_plain_and_gzip_copies_of_one_sequence(tmp_path):
+    from skelrepro.data.io import find_motion_file
+    text = f"{ROW}\n{ROW}\n"
+    write(tmp_path / "walking_1.txt", text)
+    write(tmp_path / "walking_1.txt.gz", text, gz=True)
+    assert find_motion_file(tmp_path / "walking_1") == tmp_path / "walking_1.txt"  # same: fine
+    write(tmp_path / "walking_1.txt.gz", text.replace("0.5", "0.6", 1), gz=True)
+    with pytest.raises(DataError, match="walking_1.txt and .*walking_1.txt.gz: two files for one "
+                                        "sequence with different contents"):
+        find_motion_file(tmp_path / "walking_1")

@@ -5,7 +5,7 @@ import pytest
 from skelrepro.data.dataset import load
 from skelrepro.data.io import DataError
 from skelrepro.data.specs import CMU, H36M
-from skelrepro.protocol import H36M_TEST_SPAN, TrainSampler, srnn_starts
+from skelrepro.protocol import TrainSampler, srnn_starts
 from skelrepro.protocol import test_windows as windows_of
 
 WALKING_SRNN = [1087, 955, 1145, 332, 660, 304, 201, 54]
@@ -13,7 +13,7 @@ WALKING_SRNN = [1087, 955, 1145, 332, 660, 304, 201, 54]
 
 def test_walking_srnn_indices_from_lengths():
     # S5 walking: 1500 and 1261 frames at 25 fps (PROTOCOL §2)
-    which, starts = srnn_starts([1500, 1261], 8, low=16, span=H36M_TEST_SPAN)
+    which, starts = srnn_starts([1500, 1261], 8, low=16, span=H36M.test_span(25))
     assert starts.tolist() == WALKING_SRNN and which == [0, 1] * 4
 
 

@@ -21,11 +21,12 @@ class ActionStatus:
     n_train: int
     n_train_expected: int
     missing: list[str] = field(default_factory=list)
+    reason: str = ""  # why an action with all its test files still cannot be evaluated
 
     @property
     def evaluable(self) -> bool:
-        """The exact test protocol can run (every test file is present and valid)."""
-        return self.test_ok
+        """The exact test protocol can run (every test file present, valid, long enough)."""
+        return self.test_ok and not self.reason
 
     @property
     def trainable(self) -> bool:
@@ -45,22 +46,30 @@ class DatasetReport:
 
 
 def _status(spec: DatasetSpec, folder: Path, seq: SeqId, manifest: dict, root: Path):
-    """'ok', 'missing' or an error message for one expected sequence file."""
+    """('ok' | 'missing' | an error message, name, frames at 25 fps) for one sequence file."""
     stem = spec.stem(folder, seq)
-    path = find_motion_file(stem)
-    if path is None:
-        return "missing", str(stem.relative_to(folder))
+    name = str(stem.relative_to(folder))
     try:
-        read_motion_file(path, spec.n_cols)
+        path = find_motion_file(stem)
+        if path is None:
+            return "missing", name, 0
+        frames = (len(read_motion_file(path, spec.n_cols)) + 1) // 2  # the protocol's 25 fps
     except DataError as exc:
-        return str(exc), path.name
+        return str(exc), name, 0
     rel = str(path.relative_to(root)).removesuffix(".gz")
     row = manifest.get(rel)
     if row is not None:
         problem = verify_file(path, row)
         if problem:
-            return f"{path}: {problem}", str(stem.relative_to(folder))
-    return "ok", str(stem.relative_to(folder))
+            return f"{path}: {problem}", name, 0
+    return "ok", name, frames
+
+
+def _too_short(spec: DatasetSpec, test: list[tuple[str, str, int]]) -> str:
+    need = spec.min_test_frames()
+    short = [f"{name} has {n}" for status, name, n in test if status == "ok" and n < need]
+    return (f"test file too short: {', '.join(short)} frames at 25 fps; the protocol's windows "
+            f"need at least {need}") if short else ""
 
 
 def check_dataset(spec: DatasetSpec, root: str | Path) -> DatasetReport:
@@ -74,16 +83,17 @@ def check_dataset(spec: DatasetSpec, root: str | Path) -> DatasetReport:
     for action in spec.actions:
         train = [_status(spec, folder, s, manifest, root) for s in spec.train_ids(action)]
         test = [_status(spec, folder, s, manifest, root) for s in spec.test_ids(action)]
-        for status, _ in train + test:
+        for status, _, _ in train + test:
             if status not in ("ok", "missing"):
                 report.errors.append(status)
-        missing = [name for status, name in train + test if status == "missing"]
+        missing = [name for status, name, _ in train + test if status == "missing"]
         report.actions.append(ActionStatus(
             action,
-            test_ok=all(s == "ok" for s, _ in test),
-            n_train=sum(s == "ok" for s, _ in train),
+            test_ok=all(s == "ok" for s, _, _ in test),
+            n_train=sum(s == "ok" for s, _, _ in train),
             n_train_expected=len(train),
             missing=missing,
+            reason=_too_short(spec, test),
         ))
     return report
 
@@ -101,10 +111,16 @@ def check_folder(root: str | Path) -> list[DatasetReport]:
 
 
 def evaluable_actions(spec: DatasetSpec, root: str | Path) -> list[str]:
-    """Actions whose test files are all present (cheap: existence only, no parsing)."""
+    """Actions whose test files are all present and long enough for the protocol's windows
+    (a corrupt file raises DataError naming it; ``data check`` reports the same)."""
     folder = spec.locate(root)
-    return [a for a in spec.actions
-            if all(find_motion_file(spec.stem(folder, s)) for s in spec.test_ids(a))]
+    out = []
+    for a in spec.actions:
+        paths = [find_motion_file(spec.stem(folder, s)) for s in spec.test_ids(a)]
+        if all(paths) and all((len(read_motion_file(p, spec.n_cols)) + 1) // 2 >= spec.min_test_frames()
+                              for p in paths):
+            out.append(a)
+    return out
 
 
 def _short(names: list[str], limit: int = 4) -> str:
@@ -132,7 +148,8 @@ def format_report(reports: list[DatasetReport], root: str | Path | None = None,
             if a.n_train == 0 and not a.test_ok and len(a.missing) == a.n_train_expected + len(r.spec.test_ids(a.action)):
                 lines.append(f"  {a.action:<18} absent (no file of this action)")
                 continue
-            verdict = "evaluable" if a.evaluable else "NOT evaluable (test file missing)"
+            verdict = ("evaluable" if a.evaluable else f"NOT evaluable ({a.reason})" if a.reason
+                       else "NOT evaluable (test file missing)")
             train = f"train {a.n_train}/{a.n_train_expected}"
             note = " (pooled model only)" if a.evaluable and not a.trainable else ""
             miss = f"  missing: {_short(a.missing)}" if a.missing else ""

@@ -22,12 +22,21 @@ class DataError(ValueError):
 
 
 def find_motion_file(stem: Path) -> Path | None:
-    """Return ``stem.txt`` or ``stem.txt.gz`` (plain text preferred), or None if neither exists."""
-    for suffix in (".txt", ".txt.gz"):
-        path = stem.with_name(stem.name + suffix)
-        if path.is_file():
-            return path
-    return None
+    """Return ``stem.txt`` or ``stem.txt.gz`` (plain text preferred), or None if neither exists.
+
+    Both present is fine when they hold the same text (a gunzipped copy beside the
+    original); if they differ, which one is "the" sequence is ambiguous: DataError.
+    """
+    found = [p for p in (stem.with_name(stem.name + s) for s in (".txt", ".txt.gz")) if p.is_file()]
+    if len(found) == 2 and not _same_text(*found, *(p.stat().st_mtime_ns for p in found)):
+        raise DataError(f"{found[0]} and {found[1]}: two files for one sequence with different "
+                        "contents; delete the wrong one")
+    return found[0] if found else None
+
+
+@lru_cache(maxsize=64)
+def _same_text(plain: Path, packed: Path, _m1: int, _m2: int) -> bool:
+    return _read_text(plain).strip() == _read_text(packed).strip()
 
 
 def _read_text(path: Path) -> str:
@@ -99,5 +108,23 @@ def _read_cached(path: Path, _mtime: int, n_cols: int) -> np.ndarray:
     data = frame.to_numpy()
     if data.shape != (len(lines), n_cols) or not np.all(np.isfinite(data)):
         raise _diagnose(path, lines, n_cols)
+    _check_range(path, data)
     data.setflags(write=False)
     return data
+
+
+MAX_EXPMAP = 2 * np.pi  # the files store canonical exp-maps: every component within [-pi, pi]
+MAX_TRANSLATION = 1e5  # root translation (the real files stay within +-60)
+
+
+def _check_range(path: Path, data: np.ndarray) -> None:
+    """Values no motion file of these datasets can hold (a wrong file, or wrong columns)."""
+    for cols, bound, what in ((slice(0, 3), MAX_TRANSLATION, "root translation"),
+                              (slice(3, None), MAX_EXPMAP, "exponential-map")):
+        part = np.abs(data[:, cols])
+        if part.size and part.max() > bound:
+            row, col = np.unravel_index(part.argmax(), part.shape)
+            col += cols.start
+            raise DataError(f"{path}: line {row + 1}, column {col + 1}: {what} value "
+                            f"{data[row, col]:g} is outside +-{bound:g}, which no file of this "
+                            "dataset holds (a different format?)")

@@ -56,6 +56,15 @@ class DatasetSpec:
             f"{self.example_path()})"
         )
 
+    def test_span(self, t_out: int) -> int:
+        """Frames a test-window draw reserves after its start: 50 + T_out for CMU (CSS),
+        150 for H3.6M (the SRNN bound: 50 observed + 100, whatever the horizon)."""
+        return 50 + t_out if self.test_bound_depends_on_horizon else 150
+
+    def min_test_frames(self, horizons: tuple[int, ...] = (10, 25)) -> int:
+        """The shortest test sequence (25 fps frames) the protocol can draw from."""
+        return max(self.test_start_low + self.test_span(t) + 1 for t in horizons)
+
     def stem(self, folder: Path, seq: SeqId) -> Path:
         group, action, index = seq
         if self.name == "h36m":
