@@ -3,11 +3,12 @@
     python benchmarks/train_speed.py [--t-out 25] [--seconds 5]
 
 Compares (1 torch thread, batch 16, code widths 128-256-128, long-term rollout):
-  naive    a textbook port (five nn.Sequential branches, autograd, torch.optim.SGD),
-           one model after another;
-  K=1      the library's stacked trainer step with one model;
-  K=15     the library's stacked trainer step with fifteen models at once.
-The machine is noisy: the three are interleaved round-robin and the median is reported.
+  naive      a textbook port (five nn.Sequential branches, autograd, torch.optim.SGD),
+             one model after another;
+  autograd   the stacked model through autograd (the previous trainer's step), K = 15;
+  K=1        the library's hand-written step with one model;
+  K=15       the library's hand-written step with fifteen models at once.
+The machine is noisy: the cases are interleaved round-robin and the median is reported.
 """
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ from torch import nn
 from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
 from skelrepro.data.parts import get_partition
 from skelrepro.runs import TrainConfig
-from skelrepro.train import _step, set_threads
+from skelrepro.train import _autograd_step, _step, set_threads
 
 
 class NaiveSkelNet(nn.Module):
@@ -65,8 +66,10 @@ def main() -> None:
     opt = torch.optim.SGD(naive.parameters(), lr=0.01)
     stacked = {k: StackedSkelNet(VARIANTS["skelnet"], "h36m", k,
                                  [torch.Generator().manual_seed(i) for i in range(k)]) for k in (1, 15)}
+    auto = StackedSkelNet(VARIANTS["skelnet"], "h36m", 15, [torch.Generator().manual_seed(i) for i in range(15)])
     cases = {
         "naive": (1, lambda: naive_iteration(naive, opt, torch.randn(b, 54), torch.randn(b, t, 54))),
+        "autograd": (15, lambda: _autograd_step(auto, torch.randn(15, b, 50, 54), torch.randn(15, b, t, 54), tc)),
         "K=1": (1, lambda: _step(stacked[1], torch.randn(1, b, 50, 54), torch.randn(1, b, t, 54), tc)),
         "K=15": (15, lambda: _step(stacked[15], torch.randn(15, b, 50, 54), torch.randn(15, b, t, 54), tc)),
     }
@@ -82,9 +85,10 @@ def main() -> None:
     med = {name: statistics.median(v) for name, v in samples.items()}
     print(f"T_out={t}, batch {b}, 1 thread, median of {args.rounds} interleaved rounds")
     for name, ms in med.items():
-        print(f"  {name:>6}: {ms:7.2f} ms per model-iteration   (rounds: "
+        print(f"  {name:>8}: {ms:7.2f} ms per model-iteration   (rounds: "
               + ", ".join(f"{s:.1f}" for s in samples[name]) + ")")
-    print(f"  speed-up naive / K=15: {med['naive'] / med['K=15']:.2f}x;  K=1 / K=15: {med['K=1'] / med['K=15']:.2f}x")
+    print(f"  speed-up naive / K=15: {med['naive'] / med['K=15']:.2f}x;  autograd / K=15: "
+          f"{med['autograd'] / med['K=15']:.2f}x;  K=1 / K=15: {med['K=1'] / med['K=15']:.2f}x")
 
 
 if __name__ == "__main__":
