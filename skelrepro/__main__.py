@@ -29,8 +29,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "data" and args.data_command == "check":
             from .data.check import check_folder, format_report
+            from .data.manifest import data_id
             reports = check_folder(args.path)
             print(format_report(reports))
+            print(f"data id: {data_id(args.path)}")
             return 1 if any(r.errors for r in reports) else 0
         if args.command == "data" and args.data_command == "synth":
             from .data.synthetic import write_synthetic

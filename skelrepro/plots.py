@@ -183,9 +183,13 @@ def plot_noise(curves: pd.DataFrame, paper: dict | None = None, title: str = "")
     for ax, dataset in zip(axes[0], datasets):
         sel = curves[curves.dataset == dataset]
         for method, grp in sel.groupby("method", sort=False):
-            ax.plot(grp.level, grp.value, "o-", label=method)
-        for method, values in (paper or {}).get(dataset, {}).items():
-            ax.plot(list(values), list(values.values()), "x--", label=f"{method} (paper)")
+            baseline = method.startswith("zero-velocity")
+            ax.plot(grp.level, grp.value, "s" if baseline else "o", label=method,
+                    color="C1" if baseline else "C0", ls=":" if "variance" in method else "-",
+                    alpha=0.6 if "variance" in method else 1.0)
+        for i, (method, values) in enumerate((paper or {}).get(dataset, {}).items()):
+            ax.plot(list(values), list(values.values()), "x--", color=f"C{i + 2}",
+                    label=f"{method} (paper)")
         ax.set_title(dataset)
         ax.set_xlabel("noise level (Table 4 value)")
         ax.set_ylabel("long-term MoF (rad)")
@@ -234,6 +238,7 @@ def plot_part_gain(gains: dict[str, pd.DataFrame], title: str = "") -> plt.Figur
         for (i, j), v in np.ndenumerate(g.values):
             ax.text(j, i, f"{v:+.2f}", ha="center", va="center", fontsize=6)
         ax.set_title(label, fontsize=9)
+    fig.subplots_adjust(wspace=0.45)
     fig.colorbar(im, ax=list(axes[0]), shrink=0.8, label="MoF without branches - SkelNet (rad)")
     fig.suptitle(title, fontsize=10)
     return fig

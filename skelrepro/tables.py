@@ -17,6 +17,9 @@ from .metrics import table_aggregate
 COLUMNS = ["dataset", "protocol", "method", "action", "metric", "value", "paper", "delta",
            "t_out", "n_windows", "note"]
 AGGREGATES = ("average", "std")
+CMU_HORIZON_NOTE = ("CMU horizons are frames, labelled as the papers do (frame t = (t + 1) x 40 ms, "
+                    "25 fps); the files play faster than that (step periods in "
+                    "results/tables/frame_rate.md, notebook 01), so CMU 'ms' labels are nominal.")
 
 
 def summary_rows(dataset: str, protocol: str, method: str, action: str, summary: dict,
@@ -96,6 +99,8 @@ def to_markdown(df: pd.DataFrame, title: str) -> str:
             out.append(f"| {action} | " + " | ".join(cells.get((action, m, k), "") for m, k in columns) + " |")
         notes = dict.fromkeys(f"{r.method}: {r.note}" for r in grp.itertuples()
                               if r.note and not r.note.startswith("over "))
+        if dataset == "cmu":
+            notes[CMU_HORIZON_NOTE] = None
         out += [""] + [f"- {n}" for n in notes] + ([""] if notes else [])
     out.append("Values: ours (paper), Euler-angle error in radians; the paper column only for "
                "srnn8 on the real data. average/std: over the actions listed (sample std); their "
