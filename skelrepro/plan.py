@@ -48,6 +48,11 @@ class Job:
     snapshots: tuple[int, ...] = ()  # extra snapshots kept on the way
 
 
+def reading_iterations(profile: Profile, reading: str) -> int:
+    """The budget Table 4 reports for a noise reading."""
+    return profile.study_iterations if reading == "std" else profile.second_reading_iterations
+
+
 def noise_std(level: float, reading: str) -> float:
     try:
         return round(NOISE_READINGS[reading](level), 12)
@@ -140,9 +145,12 @@ def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
                            profile.iterations, profile.snapshots))
         elif table == "table3":
             out.append(Job(table, tuple(ablation_runs(avail, profile.seeds)), *study))
-        elif table in ("table4", "table4_variance"):
-            reading = "variance" if table.endswith("variance") else "std"
-            out.append(Job(table, tuple(robustness_runs(avail, profile.seeds, (reading,))), *study))
+        elif table == "table4":
+            out.append(Job(table, tuple(robustness_runs(avail, profile.seeds, ("std",))), *study))
+        elif table == "table4_variance":
+            snaps = tuple(s for s in profile.study_snapshots if s < profile.second_reading_iterations)
+            out.append(Job(table, tuple(robustness_runs(avail, profile.seeds, ("variance",))),
+                           profile.second_reading_iterations, snaps))
         else:
             raise ValueError(f"unknown table {table!r}; known: skelnet, table3, table4, "
                              "table4_variance")

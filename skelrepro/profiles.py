@@ -23,11 +23,12 @@ class Profile:
     snapshots: tuple[int, ...] = ()  # extra snapshots kept while training
     study_iterations: int = 0  # Tables 3 and 4 (ablations, noise), per run
     study_snapshots: tuple[int, ...] = ()
+    second_reading_iterations: int = 0  # Table 4 with the noise value read as a variance
 
 
 PROFILES = {
     "smoke": Profile("smoke", True, 60, (0,), ("srnn8", "win256"),
-                     study_iterations=20, study_snapshots=(10,)),
+                     study_iterations=20, study_snapshots=(10,), second_reading_iterations=10),
     # studies: 4,000 iterations. The previous trainer's full-model snapshots put the H3.6M
     # long-term average at 1.197 / 1.181 / 1.187 after 5k / 10k / 15k, and 4k is what lets
     # Tables 3 and 4 (about 150 runs) train in under 2 h on 2 cores; the snapshots every
@@ -38,7 +39,8 @@ PROFILES = {
     "paper": Profile("paper", False, PAPER_ITERATIONS, (0,), ("srnn8", "win256"),
                      snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
                      study_iterations=PAPER_ITERATIONS,
-                     study_snapshots=(5_000, 10_000, 15_000, 20_000, 25_000)),
+                     study_snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
+                     second_reading_iterations=PAPER_ITERATIONS),
 }
 
 

@@ -19,7 +19,8 @@ from .context import Context
 from .evaluation import Evaluation, evaluate
 from .experiments import eval_data, evaluate_runs
 from .data.parts import get_partition
-from .plan import LONG, NOISE_LEVELS, TABLE3, TABLE3_EXTRA, noise_std, study_runs
+from .plan import (LONG, NOISE_LEVELS, TABLE3, TABLE3_EXTRA, noise_std, reading_iterations,
+                   study_runs)
 from .tables import attach_paper, summary_rows, with_aggregates
 from .train import _parameters
 
@@ -29,7 +30,7 @@ METRIC = "MoF25"
 def budget_note(ctx: Context, iteration: int) -> str:
     headline = ctx.profile.iterations
     extra = "" if iteration == headline else f"; the headline tables use {headline:,}"
-    return f"{iteration:,} iterations ({ctx.profile.name} profile study budget{extra}), last model"
+    return f"{iteration:,} iterations ({ctx.profile.name} profile{extra}), last model"
 
 
 def regime_note(dataset: str) -> str:
@@ -164,12 +165,13 @@ def zv_name(reading: str) -> str:
     return "zero-velocity" if reading == "std" else "zero-velocity (value read as variance)"
 
 
-def robustness_evaluations(ctx: Context, iteration: int, protocol: str,
-                           readings: tuple[str, ...]) -> dict:
+def robustness_evaluations(ctx: Context, protocol: str, readings: tuple[str, ...]) -> dict:
     """(method, level) -> {(dataset, action): Evaluation}: SkelNet trained and tested at each
-    noise level (level 0: the clean run), and zero-velocity fed the same noisy seed frames."""
+    noise level (level 0: the clean run), each reading at its own budget, and zero-velocity
+    fed the same noisy seed frames."""
     out = {}
     for reading in readings:
+        iteration = reading_iterations(ctx.profile, reading)
         for level in (0.0,) + NOISE_LEVELS:
             sigma = noise_std(level, reading) if level else 0.0
             evals = evaluate_runs(study_runs(ctx.avail, ctx.profile.seeds[:1], noise_std=sigma),
@@ -181,7 +183,7 @@ def robustness_evaluations(ctx: Context, iteration: int, protocol: str,
     return out
 
 
-def robustness_table(ctx: Context, evaluations: dict, iteration: int) -> pd.DataFrame:
+def robustness_table(ctx: Context, evaluations: dict) -> pd.DataFrame:
     """Tidy Table 4: metric ``noise <level>`` = long-term MoF with that noise in training and
     test; ``evaluations``: protocol -> robustness_evaluations."""
     rows = []
@@ -194,7 +196,8 @@ def robustness_table(ctx: Context, evaluations: dict, iteration: int) -> pd.Data
                     note = f"noise std {sigma:.3f} on the observed frames; no training"
                 else:
                     note = (f"noise std {sigma:.3f} on the inputs in training and test (targets clean); "
-                            f"{regime_note(dataset)}; {budget_note(ctx, iteration)}")
+                            f"{regime_note(dataset)}; "
+                            f"{budget_note(ctx, reading_iterations(ctx.profile, reading))}")
                 rows += summary_rows(dataset, protocol, method, action, {f"noise {level}": ev.summary()[METRIC]},
                                      LONG, len(ev.windows), (f"noise {level}",), note=note)
     return attach_paper(with_aggregates(rows), "table4", {method_name("std"): "SkelNet"},
