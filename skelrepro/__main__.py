@@ -39,20 +39,11 @@ def main(argv: list[str] | None = None) -> int:
             print(write_synthetic(args.path, seed=args.seed))
             return 0
         if args.command == "train":
-            from .data.manifest import data_id
-            from .experiments import available, cmu_per_action_actions
-            from .plan import jobs
-            from .profiles import get_profile
-            from .train import train_runs
-            profile = get_profile(args.profile)
-            avail = available(args.data)
-            merged: dict = {}  # jobs of one budget train together (better packed on the workers)
-            for job in jobs(tuple(args.tables), avail, profile, cmu_per_action_actions(args.data, avail)):
-                merged.setdefault((job.iterations, job.snapshots), {}).update(dict.fromkeys(job.runs))
-            for (iterations, snapshots), runs in merged.items():
-                print(f"{len(runs)} runs, {iterations} iterations, {args.jobs} jobs", flush=True)
-                train_runs(list(runs), args.data, data_id(args.data), iterations, snapshots,
-                           device=args.device, jobs=args.jobs)
+            from pathlib import Path
+            from .context import context
+            ctx = context(args.profile, str(Path(args.data).resolve()), device=args.device,
+                          jobs=args.jobs)
+            ctx.train(*args.tables, progress=True)
             return 0
     except (DataError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -50,25 +50,29 @@ class Context:
         return jobs(tables, self.avail, self.profile, cmu_per_action_actions(self.root, self.avail))
 
     def train(self, *tables: str, progress: bool = False) -> None:
-        """Train (or find in the cache) every run ``tables`` need, and say how many."""
+        """Train (or find in the cache) every run ``tables`` need, and say how many. Jobs of
+        one budget train together, so the workers are better packed."""
         from .train import train_runs
+        merged: dict = {}
         for job in self.jobs_for(*tables):
-            train_runs(list(job.runs), self.root, self.data_id, job.iterations, job.snapshots,
+            merged.setdefault((job.iterations, job.snapshots), {}).update(dict.fromkeys(job.runs))
+        for (iterations, snapshots), runs in merged.items():
+            train_runs(list(runs), self.root, self.data_id, iterations, snapshots,
                        device=self.device, jobs=self.jobs, progress=progress)
-            print(f"{job.table}: {len(job.runs)} runs at {job.iterations:,} iterations, "
-                  f"trained or found in the cache")
+            print(f"{', '.join(tables)}: {len(runs)} runs at {iterations:,} iterations, "
+                  "trained or found in the cache", flush=True)
 
     def provenance(self, table: str, **extra) -> dict:
         return provenance(self.profile.name, self.root, self.profile.seeds, self.started,
                           table=table, **extra)
 
     def publish(self, df: pd.DataFrame, name: str, title: str, footer: str = "",
-                **extra) -> list[pd.DataFrame]:
-        """Write ``tables/<name>.{csv,md,provenance.json}`` and return the display views
-        (one per dataset present; the notebook shows them)."""
+                **extra) -> dict[str, pd.DataFrame]:
+        """Write ``tables/<name>.{csv,md,provenance.json}`` and return the display views,
+        {dataset: view} for every dataset present (the notebook shows them)."""
         write_table(df, name, self.out_dir, self.provenance(name, **extra), title=title,
                     footer=footer)
-        return [wide(df, d) for d in dict.fromkeys(df["dataset"])]
+        return {d: wide(df, d) for d in dict.fromkeys(df["dataset"])}
 
 
 def context(profile: str, data_dir: str | None = None, out_dir: str | None = None,

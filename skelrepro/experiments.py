@@ -21,22 +21,24 @@ from .data.manifest import data_id
 from .data.synthetic import is_synthetic
 from .evaluation import evaluate
 from .metrics import euler_errors, summarize
-from .models.skelnet import VARIANTS, StackedSkelNet
+from .models.skelnet import VARIANTS, StackedSkelNet, parameter_count
 from .data.parts import get_partition
-from .plan import LONG, SHORT, TABLE2_ACTIONS
+from .plan import LONG, SHORT, TABLE2_ACTIONS  # noqa: F401  (notebook 02 reads ex.TABLE2_ACTIONS)
 from .runs import POOLED, RunConfig, run_dir, snapshot_path
 from .tables import attach_paper, summary_rows, with_aggregates
 
 
 
 def available(root: str | Path) -> dict[str, list[str]]:
-    """Evaluable actions per dataset found under ``root`` (a dataset absent -> not listed)."""
+    """Evaluable actions per dataset found under ``root``. A dataset whose folder is absent
+    is not listed; a corrupt file in one that is present raises DataError naming it."""
     out = {}
     for spec in (H36M, CMU):
         try:
-            out[spec.name] = evaluable_actions(spec, root)
+            spec.locate(root)
         except DataError:
             continue
+        out[spec.name] = evaluable_actions(spec, root)
     return out
 
 
@@ -183,13 +185,18 @@ def skelnet_table(table: str, runs: list[RunConfig], root: str | Path,
     return attach_paper(with_aggregates(rows), table, PAPER_METHODS, real_data=not is_synthetic(root)), first
 
 
+def regime_note(pooled: bool) -> str:
+    """How a SkelNet row was trained: one pooled model, or one model per action."""
+    return ("one model on all actions, pooled stats" if pooled
+            else "one model per action, per-action stats")
+
+
 def _skelnet_rows(dataset, protocol, action, method, items, metrics, iteration) -> list[dict]:
     """One action's rows: the mean over the seeds' evaluations, with how they were made."""
     summaries = pd.DataFrame([ev.summary() for _, ev in items])[list(metrics)]
     run, ev = items[0]
     seeds = sorted(r.seed for r, _ in items)
-    regime = ("one model on all actions, pooled stats" if run.action == POOLED
-              else "one model per action, per-action stats")
+    regime = regime_note(run.action == POOLED)
     spread = (f"mean of seeds {seeds}, seed sd " + ", ".join(f"{m} {v:.3f}" for m, v in
                                                            summaries.std(ddof=1).items())
               if len(seeds) > 1 else f"seed {seeds[0]}")
@@ -259,8 +266,7 @@ def variant_table() -> pd.DataFrame:
     """Every named SkelNet configuration with its parameter count on both datasets."""
     rows = []
     for name, cfg in VARIANTS.items():
-        counts = {d: StackedSkelNet(cfg, d, 1, [torch.Generator().manual_seed(0)]).n_parameters()
-                  for d in ("h36m", "cmu")}
+        counts = {d: parameter_count(name, d) for d in ("h36m", "cmu")}
         rows.append({"variant": name, "partition": cfg.partition, "branch_dims": cfg.branch_dims,
                      "activation": cfg.activation, "dropout": cfg.dropout, "final_act": cfg.final_act,
                      "residual": cfg.residual, "long_prior": cfg.long_prior,

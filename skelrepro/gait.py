@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from .data.dataset import load_sequence
-from .data.io import DataError
+from .data.io import find_motion_file
 from .data.specs import get_spec
 from .kinematics import SKELETONS, forward_kinematics
 
@@ -44,17 +44,17 @@ def step_period(frames: np.ndarray, dataset: str) -> int | None:
 
 
 def step_periods(root, dataset: str, action: str) -> pd.DataFrame:
-    """Step period of every file of ``action`` (train and test) that is present."""
+    """Step period of every file of ``action`` (train and test) that is present (a missing
+    file is not measured; a corrupt one raises DataError naming it)."""
     spec = get_spec(dataset)
+    folder = spec.locate(root)
     rows = []
-    for group in spec.train_groups + spec.test_groups:
-        for index in spec.sub_indices:
-            try:
-                seq = load_sequence(spec, root, group, action, index)
-            except DataError:  # a missing file is simply not measured
-                continue
-            rows.append({"dataset": dataset, "action": action, "file": f"{group}/{action}_{index}",
-                         "frames": len(seq), "step_period": step_period(seq, dataset)})
+    for group, _, index in spec.train_ids(action) + spec.test_ids(action):
+        if find_motion_file(spec.stem(folder, (group, action, index))) is None:
+            continue
+        seq = load_sequence(spec, root, group, action, index)
+        rows.append({"dataset": dataset, "action": action, "file": f"{group}/{action}_{index}",
+                     "frames": len(seq), "step_period": step_period(seq, dataset)})
     return pd.DataFrame(rows)
 
 

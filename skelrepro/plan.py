@@ -127,7 +127,14 @@ def table_runs(table: str, avail: dict[str, list[str]], profile: Profile,
     }
     if table not in pick:
         raise ValueError(f"unknown table {table!r}; known: {', '.join(pick)}")
-    return [r for r in runs if pick[table](r) and r.seed in profile.seeds]
+    return [r for r in runs if pick[table](r)]
+
+
+def headline_snapshots(profile: Profile) -> tuple[int, ...]:
+    """The headline runs' snapshots: the profile's, plus every study budget (the "full" row
+    of Table 3 and Table 4's clean column are these same runs, read there)."""
+    studies = {profile.study_iterations, profile.second_reading_iterations}
+    return tuple(sorted(s for s in set(profile.snapshots) | studies if 0 < s < profile.iterations))
 
 
 def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
@@ -137,19 +144,22 @@ def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
     ``table4`` is Table 4 with the noise value read as a standard deviation (the code's
     reading, the headline); ``table4_variance`` the same study with the paper's word
     "variance" taken literally (std = sqrt(value))."""
+    if min(profile.study_iterations, profile.second_reading_iterations) <= 0:
+        raise ValueError(f"profile {profile.name!r}: every study budget must be positive")
     out = []
     study = (profile.study_iterations, profile.study_snapshots)
+    seed = profile.seeds[:1]  # the studies train (and studies.py reads) one seed, the first
     for table in tables:
         if table == "skelnet":
             out.append(Job(table, tuple(skelnet_runs(avail, profile.seeds, cmu_per_action)),
-                           profile.iterations, profile.snapshots))
+                           profile.iterations, headline_snapshots(profile)))
         elif table == "table3":
-            out.append(Job(table, tuple(ablation_runs(avail, profile.seeds)), *study))
+            out.append(Job(table, tuple(ablation_runs(avail, seed)), *study))
         elif table == "table4":
-            out.append(Job(table, tuple(robustness_runs(avail, profile.seeds, ("std",))), *study))
+            out.append(Job(table, tuple(robustness_runs(avail, seed, ("std",))), *study))
         elif table == "table4_variance":
             snaps = tuple(s for s in profile.study_snapshots if s < profile.second_reading_iterations)
-            out.append(Job(table, tuple(robustness_runs(avail, profile.seeds, ("variance",))),
+            out.append(Job(table, tuple(robustness_runs(avail, seed, ("variance",))),
                            profile.second_reading_iterations, snaps))
         else:
             raise ValueError(f"unknown table {table!r}; known: skelnet, table3, table4, "

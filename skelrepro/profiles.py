@@ -29,13 +29,15 @@ class Profile:
 PROFILES = {
     "smoke": Profile("smoke", True, 60, (0,), ("srnn8", "win256"),
                      study_iterations=20, study_snapshots=(10,), second_reading_iterations=10),
-    # studies: 4,000 iterations. The previous trainer's full-model snapshots put the H3.6M
-    # long-term average at 1.197 / 1.181 / 1.187 after 5k / 10k / 15k, and 4k is what lets
-    # Tables 3 and 4 (about 150 runs) train in under 2 h on 2 cores; the snapshots every
-    # 1,000 show in notebook 05 whether the variants' ranking is still moving there.
+    # studies: 2,000 iterations (the variance reading of Table 4: 1,000). On this 2-core
+    # machine (AVX-512, no AMX) one SkelNet model-iteration costs ~47 ms with two jobs, so
+    # Tables 3 and 4 (about 200 runs) take ~2 h at 2k; the previous trainer's full-model
+    # snapshots put the H3.6M long-term average at 1.197 / 1.181 / 1.187 after 5k / 10k / 15k.
+    # Notebook 05 shows the 1k -> 2k snapshots, i.e. whether the ranking is still moving.
     "cpu": Profile("cpu", False, 15_000, (0,), ("srnn8", "win256"),
                    snapshots=(1_000, 2_000, 3_000, 4_000, 5_000, 10_000, 15_000),
-                   study_iterations=4_000, study_snapshots=(1_000, 2_000, 3_000)),
+                   study_iterations=2_000, study_snapshots=(1_000,),
+                   second_reading_iterations=1_000),
     "paper": Profile("paper", False, PAPER_ITERATIONS, (0,), ("srnn8", "win256"),
                      snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
                      study_iterations=PAPER_ITERATIONS,

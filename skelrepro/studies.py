@@ -16,13 +16,13 @@ import pandas as pd
 
 from .baselines import zero_velocity
 from .context import Context
-from .evaluation import Evaluation, evaluate
-from .experiments import eval_data, evaluate_runs
+from .evaluation import evaluate
+from .experiments import eval_data, evaluate_runs, regime_note
+from .models.skelnet import parameter_count
 from .data.parts import get_partition
-from .plan import (LONG, NOISE_LEVELS, TABLE3, TABLE3_EXTRA, noise_std, reading_iterations,
+from .plan import (LONG, NOISE_LEVELS, NOISE_READINGS, TABLE3, TABLE3_EXTRA, noise_std, reading_iterations,
                    study_runs)
 from .tables import attach_paper, summary_rows, with_aggregates
-from .train import _parameters
 
 METRIC = "MoF25"
 
@@ -31,11 +31,6 @@ def budget_note(ctx: Context, iteration: int) -> str:
     headline = ctx.profile.iterations
     extra = "" if iteration == headline else f"; the headline tables use {headline:,}"
     return f"{iteration:,} iterations ({ctx.profile.name} profile{extra}), last model"
-
-
-def regime_note(dataset: str) -> str:
-    return ("one model per action, per-action stats" if dataset == "h36m"
-            else "one model on all actions, pooled stats")
 
 
 # ------------------------------------------------------------------ Table 3
@@ -57,8 +52,8 @@ def ablation_table(ctx: Context, evaluations: dict[str, dict[str, dict]], iterat
         for label, evals in by_label.items():
             variant = {**TABLE3, **TABLE3_EXTRA}[label]
             for (dataset, action), ev in evals.items():
-                note = (f"variant {variant}, {_parameters(variant, dataset):,} parameters; "
-                        f"{regime_note(dataset)}; {budget_note(ctx, iteration)}")
+                note = (f"variant {variant}, {parameter_count(variant, dataset):,} parameters; "
+                        f"{regime_note(dataset == 'cmu')}; {budget_note(ctx, iteration)}")
                 rows += summary_rows(dataset, protocol, label, action, {METRIC: ev.summary()[METRIC]},
                                      LONG, len(ev.windows), (METRIC,), note=note)
     return attach_paper(with_aggregates(rows), "table3", {k: k for k in TABLE3},
@@ -68,21 +63,25 @@ def ablation_table(ctx: Context, evaluations: dict[str, dict[str, dict]], iterat
 def parameter_table(datasets: tuple[str, ...]) -> pd.DataFrame:
     """Parameters of every Table 3 row, per dataset (masked-out layer-1 entries excluded)."""
     return pd.DataFrame([{"row": label, "variant": variant,
-                          **{d: _parameters(variant, d) for d in datasets}}
+                          **{d: parameter_count(variant, d) for d in datasets}}
                          for label, variant in {**TABLE3, **TABLE3_EXTRA}.items()]).set_index("row")
 
 
-# paper claim -> (the variant the paper says is better, the one it says is worse)
+# paper claim -> (the row the paper says is better, the one it says is worse, the datasets
+# its Table 3 makes the claim on: the long prior is worse on H3.6M, 1.19 vs 1.17, but
+# better on CMU, 0.87 vs 0.89)
 CLAIMS = {
-    "the residual connection is essential": ("full", "w/o residual connection"),
-    "branches help": ("full", "w/o branches"),
-    "LReLUs help (no branches)": ("w/o branches", "w/o branches, w/o LReLUs"),
+    "the residual connection is essential": ("full", "w/o residual connection", ("h36m", "cmu")),
+    "branches help": ("full", "w/o branches", ("h36m", "cmu")),
+    "LReLUs help (no branches)": ("w/o branches", "w/o branches, w/o LReLUs", ("h36m", "cmu")),
     "dropout helps (no branches, no LReLUs)": ("w/o branches, w/o LReLUs",
-                                               "w/o branches, w/o LReLUs, w/o dropout"),
-    "five parts beat UD": ("full", "SkelNet UD"),
-    "five parts beat LR": ("full", "SkelNet LR"),
-    "LReLU beats tanh": ("full", "w tanh"),
-    "the long prior does not help": ("full", "w long prior"),
+                                               "w/o branches, w/o LReLUs, w/o dropout",
+                                               ("h36m", "cmu")),
+    "five parts beat UD": ("full", "SkelNet UD", ("h36m", "cmu")),
+    "five parts beat LR": ("full", "SkelNet LR", ("h36m", "cmu")),
+    "LReLU beats tanh": ("full", "w tanh", ("h36m", "cmu")),
+    "the long prior does not help (H3.6M)": ("full", "w long prior", ("h36m",)),
+    "the long prior helps (CMU)": ("w long prior", "full", ("cmu",)),
 }
 
 
@@ -98,9 +97,9 @@ def paired_difference(better: dict, worse: dict, n_boot: int = 2000, seed: int =
     keys = sorted(set(better) & set(worse))
     per_action, boots = [], np.zeros(n_boot)
     for key in keys:
-        d = worse[key].errors.mean(axis=1) - better[key].errors.mean(axis=1)  # (W,) per window
         if not np.array_equal(worse[key].windows.starts, better[key].windows.starts):
             raise ValueError(f"{key}: the two evaluations use different windows")
+        d = worse[key].errors.mean(axis=1) - better[key].errors.mean(axis=1)  # (W,) per window
         per_action.append(d.mean())
         boots += d[rng.integers(0, len(d), (n_boot, len(d)))].mean(axis=1)
     boots /= max(len(keys), 1)
@@ -113,9 +112,9 @@ def claims_table(evaluations: dict[str, dict[str, dict]]) -> pd.DataFrame:
     """Each ablation claim of the paper, per dataset and protocol: the difference (worse -
     better, > 0 = as the paper claims), its 95% window-bootstrap interval and a verdict."""
     rows = []
-    for claim, (better, worse) in CLAIMS.items():
+    for claim, (better, worse, datasets) in CLAIMS.items():
         for protocol, by_label in evaluations.items():
-            for dataset in dict.fromkeys(k[0] for k in by_label[better]):
+            for dataset in [d for d in dict.fromkeys(k[0] for k in by_label[better]) if d in datasets]:
                 pick = lambda label: {k: v for k, v in by_label[label].items() if k[0] == dataset}  # noqa: E731
                 r = paired_difference(pick(better), pick(worse))
                 verdict = ("supported" if r["ci_low"] > 0 else "contradicted" if r["ci_high"] < 0
@@ -144,11 +143,14 @@ def part_errors(evals: dict, dataset: str) -> pd.DataFrame:
     return pd.DataFrame(rows).set_index("action")
 
 
-def convergence_table(ctx: Context, iterations: tuple[int, ...], protocol: str) -> pd.DataFrame:
-    """Diagnostic, not a selection: each Table 3 row's average at every study snapshot."""
+def convergence_table(ctx: Context, protocol: str, known: dict[int, dict] | None = None) -> pd.DataFrame:
+    """Diagnostic, not a selection: each Table 3 row's average at every study snapshot.
+    ``known``: {iteration: ablation_evaluations} already computed (not evaluated again)."""
+    known = known or {}
     rows = []
-    for it in iterations:
-        for label, evals in ablation_evaluations(ctx, it, protocol).items():
+    for it in sorted(set(ctx.profile.study_snapshots) | {ctx.profile.study_iterations}):
+        evaluations = known[it] if it in known else ablation_evaluations(ctx, it, protocol)
+        for label, evals in evaluations.items():
             for dataset in dict.fromkeys(k[0] for k in evals):
                 values = [ev.summary()[METRIC] for k, ev in evals.items() if k[0] == dataset]
                 rows.append({"dataset": dataset, "row": label, "iteration": it,
@@ -165,19 +167,25 @@ def zv_name(reading: str) -> str:
     return "zero-velocity" if reading == "std" else "zero-velocity (value read as variance)"
 
 
-def robustness_evaluations(ctx: Context, protocol: str, readings: tuple[str, ...]) -> dict:
-    """(method, level) -> {(dataset, action): Evaluation}: SkelNet trained and tested at each
-    noise level (level 0: the clean run), each reading at its own budget, and zero-velocity
-    fed the same noisy seed frames."""
+def robustness_budgets(ctx: Context) -> dict[str, int]:
+    """Iterations per noise reading (what Table 4's provenance records)."""
+    return {reading: reading_iterations(ctx.profile, reading) for reading in NOISE_READINGS}
+
+
+def robustness_evaluations(ctx: Context, protocol: str,
+                           readings: tuple[str, ...] = tuple(NOISE_READINGS)) -> dict:
+    """(reading, method, level) -> {(dataset, action): Evaluation}: SkelNet trained and
+    tested at each noise level (level 0: the clean run), each reading at its own budget, and
+    zero-velocity fed the same noisy seed frames."""
     out = {}
     for reading in readings:
         iteration = reading_iterations(ctx.profile, reading)
         for level in (0.0,) + NOISE_LEVELS:
-            sigma = noise_std(level, reading) if level else 0.0
+            sigma = noise_std(level, reading)
             evals = evaluate_runs(study_runs(ctx.avail, ctx.profile.seeds[:1], noise_std=sigma),
                                   ctx.root, ctx.avail, iteration, protocol, ctx.device)
-            out[(method_name(reading), level)] = {(r.dataset, a): ev for (r, a), ev in evals.items()}
-            out[(zv_name(reading), level)] = {
+            out[(reading, method_name(reading), level)] = {(r.dataset, a): ev for (r, a), ev in evals.items()}
+            out[(reading, zv_name(reading), level)] = {
                 (d, a): evaluate(eval_data(d, ctx.root, a), a, protocol, LONG, zero_velocity, sigma)
                 for d, acts in ctx.avail.items() for a in acts}
     return out
@@ -188,15 +196,14 @@ def robustness_table(ctx: Context, evaluations: dict) -> pd.DataFrame:
     test; ``evaluations``: protocol -> robustness_evaluations."""
     rows = []
     for protocol, by_method in evaluations.items():
-        for (method, level), evals in by_method.items():
-            reading = "variance" if "variance" in method else "std"
-            sigma = noise_std(level, reading) if level else 0.0
+        for (reading, method, level), evals in by_method.items():
+            sigma = noise_std(level, reading)
             for (dataset, action), ev in evals.items():
-                if method.startswith("zero-velocity"):
+                if method == zv_name(reading):
                     note = f"noise std {sigma:.3f} on the observed frames; no training"
                 else:
                     note = (f"noise std {sigma:.3f} on the inputs in training and test (targets clean); "
-                            f"{regime_note(dataset)}; "
+                            f"{regime_note(dataset == 'cmu')}; "
                             f"{budget_note(ctx, reading_iterations(ctx.profile, reading))}")
                 rows += summary_rows(dataset, protocol, method, action, {f"noise {level}": ev.summary()[METRIC]},
                                      LONG, len(ev.windows), (f"noise {level}",), note=note)
@@ -211,12 +218,15 @@ def noise_curves(table: pd.DataFrame, protocol: str = "srnn8") -> pd.DataFrame:
     return sel[["dataset", "method", "level", "value", "paper"]].reset_index(drop=True)
 
 
-def paper_noise_rows(datasets: tuple[str, ...]) -> dict:
-    """The paper's Table 4 rows as {dataset: {method: {level: value}}} (for the figure)."""
+def paper_noise_rows(ctx: Context) -> dict | None:
+    """The paper's Table 4 rows as {dataset: {method: {level: value}}} (for the figure);
+    None on synthetic data, where the paper's numbers mean nothing."""
     from .paper import PAPER
+    if ctx.synthetic:
+        return None
     out: dict = {}
     for (dataset, method, _, metric), v in PAPER["table4"].items():
-        if dataset in datasets:
+        if dataset in ctx.avail:
             out.setdefault(dataset, {}).setdefault(method, {})[float(metric.split()[1])] = v
     return out
 
@@ -225,17 +235,20 @@ def noise_summary(table: pd.DataFrame) -> str:
     """Computed sentences: SkelNet vs zero-velocity at every level, and the growth with noise."""
     lines = []
     for (dataset, protocol), grp in table[table.action == "average"].groupby(["dataset", "protocol"], sort=False):
-        for reading in ("std", "variance"):
-            ours = grp[grp.method == method_name(reading)].set_index("metric")["value"]
-            zv = grp[grp.method == zv_name(reading)].set_index("metric")["value"]
+        for reading in NOISE_READINGS:
+            by_level = lambda method: grp[grp.method == method].assign(  # noqa: E731
+                level=lambda d: d.metric.str.removeprefix("noise ").astype(float)
+            ).set_index("level")["value"].sort_index()
+            ours, zv = by_level(method_name(reading)), by_level(zv_name(reading))
             if ours.empty:
                 continue
-            ahead = [m for m in ours.index if ours[m] < zv.get(m, np.inf)]
+            top = ours.index.max()
+            ahead = [lv for lv in ours.index if ours[lv] < zv.get(lv, np.inf)]
             lines.append(
                 f"- **{dataset}, {protocol}, value read as {reading}**: SkelNet "
-                f"{ours.iloc[0]:.3f} clean → {ours.iloc[-1]:.3f} at {ours.index[-1]}"
-                f" (+{ours.iloc[-1] - ours.iloc[0]:.3f}); zero-velocity {zv.iloc[0]:.3f} → "
-                f"{zv.iloc[-1]:.3f}; SkelNet ahead of zero-velocity at "
+                f"{ours[0.0]:.3f} clean → {ours[top]:.3f} at noise {top}"
+                f" ({ours[top] - ours[0.0]:+.3f}); zero-velocity {zv[0.0]:.3f} → "
+                f"{zv[top]:.3f}; SkelNet ahead of zero-velocity at "
                 f"{len(ahead)}/{len(ours)} levels.")
     return "\n".join(lines)
 
@@ -268,10 +281,12 @@ def branch_summary(evaluations: dict[str, dict[str, dict]]) -> str:
         g = next(iter(gain.values()))
         mean = g.mean()
         wins = (g > 0).sum()
+        body = [p for p in g.columns if p != "complete"]  # "complete": the whole pose
         parts = ", ".join(f"{p.replace('_', ' ')} {mean[p]:+.3f} ({wins[p]}/{len(g)} actions)"
-                          for p in g.columns)
-        helped = [p.replace("_", " ") for p in g.columns if mean[p] > 0 and wins[p] > len(g) / 2]
-        lines.append(f"- **{dataset}, {protocol}**: mean gain of the branches per part: {parts}. "
+                          for p in body)
+        helped = [p.replace("_", " ") for p in body if mean[p] > 0 and wins[p] > len(g) / 2]
+        lines.append(f"- **{dataset}, {protocol}**: mean gain of the branches per part: {parts}; "
+                     f"whole pose {mean['complete']:+.3f} ({wins['complete']}/{len(g)} actions). "
                      f"Parts they help on average and in most actions: "
                      f"{', '.join(helped) if helped else 'none'}.")
     return "\n".join(lines)
@@ -301,5 +316,5 @@ def ranking_summary(conv: pd.DataFrame) -> str:
 def parameter_note(datasets: tuple[str, ...]) -> str:
     """Table 4's parameter column: SkelNet's computed count beside the paper's."""
     from .paper import T4_PARAMETERS
-    counts = ", ".join(f"{d} {_parameters('skelnet', d):,}" for d in datasets)
+    counts = ", ".join(f"{d} {parameter_count('skelnet', d):,}" for d in datasets)
     return f"Parameters (Table 4's last column): SkelNet {counts} (paper: {T4_PARAMETERS['SkelNet']})."

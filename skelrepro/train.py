@@ -16,7 +16,6 @@ import os
 import zlib
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from functools import lru_cache
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -26,7 +25,7 @@ from tqdm import tqdm
 
 from .data.dataset import MotionData, load
 from .data.specs import get_spec
-from .models.skelnet import VARIANTS, StackedSkelNet
+from .models.skelnet import StackedSkelNet, parameter_count
 from .models.skelnet_backprop import loss_and_grad
 from .protocol import SOURCE_LEN, TrainSampler
 from .runs import POOLED, RunConfig, cache_root, run_dir, snapshot_path
@@ -241,7 +240,7 @@ MAX_STACK_PARAMETERS = 6_000_000  # beyond this the stacked weights spill the ca
 
 def _chunks(group: list[RunConfig]) -> list[list[RunConfig]]:
     """Split a shape's runs into stacks of at most MAX_STACK_PARAMETERS, evenly."""
-    per_run = _parameters(group[0].variant, group[0].dataset)
+    per_run = parameter_count(group[0].variant, group[0].dataset)
     n = -(-len(group) * per_run // MAX_STACK_PARAMETERS)
     size = -(-len(group) // n)
     return [group[i:i + size] for i in range(0, len(group), size)]
@@ -249,12 +248,7 @@ def _chunks(group: list[RunConfig]) -> list[list[RunConfig]]:
 
 def _cost(group: list[RunConfig]) -> int:
     """Work of a group: runs x rollout length x parameters (the matmuls dominate)."""
-    return len(group) * group[0].t_out * _parameters(group[0].variant, group[0].dataset)
-
-
-@lru_cache(maxsize=None)
-def _parameters(variant: str, dataset: str) -> int:
-    return StackedSkelNet(VARIANTS[variant], dataset, 1, [torch.Generator().manual_seed(0)]).n_parameters()
+    return len(group) * group[0].t_out * parameter_count(group[0].variant, group[0].dataset)
 
 
 def _makespan(groups: list[list[RunConfig]], jobs: int) -> int:
@@ -289,7 +283,13 @@ def train_runs(
     todo = [r for r in runs if not snapshot_path(r, data_id, iterations, cache).exists()]
     if not todo:
         return
-    groups = plan_groups(todo, jobs, {r: resume_iteration(r, data_id, cache) for r in todo})
+    starts = {r: resume_iteration(r, data_id, cache) for r in todo}
+    past = [r for r in todo if starts[r] >= iterations]
+    if past:
+        raise ValueError(f"{run_dir(past[0], data_id, cache)}: trained to {starts[past[0]]:,} "
+                         f"iterations without keeping a snapshot at {iterations:,} (and "
+                         f"{len(past) - 1} more runs); the plan must list it among the snapshots")
+    groups = plan_groups(todo, jobs, starts)
     tasks = [(g, str(root), data_id, iterations, snapshots, cache, device, progress) for g in groups]
     if jobs <= 1 or len(groups) == 1:
         for t in tasks:

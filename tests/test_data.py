@@ -148,3 +148,5 @@ def test_check_refuses_what_the_notebooks_would(synthetic_copy, capsys):
     assert "two files for one sequence with different contents" in capsys.readouterr().out
     with pytest.raises(DataError, match="walking_1.txt and"):
         load(H36M, synthetic_copy, "walking")
+    with pytest.raises(DataError, match="walking_1.txt and"):  # not a silently dropped dataset
+        available(synthetic_copy)

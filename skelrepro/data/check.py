@@ -111,14 +111,18 @@ def check_folder(root: str | Path) -> list[DatasetReport]:
 
 
 def evaluable_actions(spec: DatasetSpec, root: str | Path) -> list[str]:
-    """Actions whose test files are all present and long enough for the protocol's windows
-    (a corrupt file raises DataError naming it; ``data check`` reports the same)."""
+    """Actions whose test files are all present, valid and long enough for the protocol's
+    windows: the same verdict as ``data check`` (a corrupt file raises DataError naming it)."""
+    root = Path(root)
     folder = spec.locate(root)
+    manifest = read_manifest(root)
     out = []
     for a in spec.actions:
-        paths = [find_motion_file(spec.stem(folder, s)) for s in spec.test_ids(a)]
-        if all(paths) and all((len(read_motion_file(p, spec.n_cols)) + 1) // 2 >= spec.min_test_frames()
-                              for p in paths):
+        test = [_status(spec, folder, s, manifest, root) for s in spec.test_ids(a)]
+        errors = [status for status, _, _ in test if status not in ("ok", "missing")]
+        if errors:
+            raise DataError("; ".join(errors))
+        if all(status == "ok" for status, _, _ in test) and not _too_short(spec, test):
             out.append(a)
     return out
 

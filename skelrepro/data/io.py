@@ -113,7 +113,7 @@ def _read_cached(path: Path, _mtime: int, n_cols: int) -> np.ndarray:
     return data
 
 
-MAX_EXPMAP = 2 * np.pi  # the files store canonical exp-maps: every component within [-pi, pi]
+MAX_EXPMAP = 2 * np.pi  # canonical exp-maps stay within [-pi, pi]; 2 pi leaves slack
 MAX_TRANSLATION = 1e5  # root translation (the real files stay within +-60)
 
 

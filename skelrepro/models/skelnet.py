@@ -7,18 +7,19 @@ One step maps the current pose x (normalized used dims) to the next one:
 
 K models of one shape (one per action, seed or variant) share one set of stacked tensors,
 and the five branches are batched too: layer 1 is one dense matmul whose weight is kept
-zero outside the block structure, layers 2-3 are ``bmm`` over (K * branches). At the code's
-widths the branch batching is what saves time (about 1.6x over a textbook port with five
-``nn.Sequential`` branches); once the matmuls are compute-bound, stacking more models
-barely lowers the cost per model (benchmarks/train_speed.py), but one process then trains
-many runs with one data pipeline and one checkpoint.
+zero outside the block structure, layers 2-3 are ``bmm`` over (K * branches). Once the
+matmuls are compute-bound, stacking more models barely lowers the cost per model
+(benchmarks/train_speed.py), but one process then trains many runs with one data pipeline
+and one checkpoint. Training uses the hand-written backward of ``skelnet_backprop``; this
+module's forward is the autograd reference it is tested against.
 
-The layer-1 block structure is kept by masking w1's gradient (a hook), so the forward
-needs no mask multiply.
+The layer-1 block structure is kept by masking w1's gradient (the trainer's backward
+masks it; in the autograd path a hook does), so the forward needs no mask multiply.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import torch
@@ -250,3 +251,10 @@ def _per_model(p: torch.Tensor, k: int) -> torch.Tensor:
     """View a stacked parameter as (K, -1) (branch-stacked tensors are K-major)."""
     return p.reshape(k, -1)
 
+
+
+@lru_cache(maxsize=None)
+def parameter_count(variant: str, dataset: str) -> int:
+    """Parameters of one model of a named variant (layer-1 entries outside a branch's own
+    dims are held at zero and not counted)."""
+    return StackedSkelNet(VARIANTS[variant], dataset, 1, [torch.Generator().manual_seed(0)]).n_parameters()
