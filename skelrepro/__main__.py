@@ -20,8 +20,9 @@ def main(argv: list[str] | None = None) -> int:
     train = sub.add_parser("train", help="train every SkelNet run a profile's tables need")
     train.add_argument("--profile", default="cpu")
     train.add_argument("--tables", nargs="*",
-                       default=["skelnet", "table3", "table4", "table4_variance"],
-                       help="skelnet (Tables 1a/1b/2, Figure 2), table3, table4, table4_variance")
+                       default=["skelnet", "table3", "table3_budget", "table4", "table4_variance"],
+                       help="skelnet (Tables 1a/1b/2, Figure 2), table3, table3_budget, table4, "
+                            "table4_variance")
     train.add_argument("--data", required=True)
     train.add_argument("--jobs", type=int, default=2)
     train.add_argument("--device", default="cpu")

@@ -34,6 +34,10 @@ TABLE3_EXTRA = {
     "no act./dropout after the shared layer (ours)": "no_final_act",
 }
 
+# The rows trained on past the study budget, to see whether it settles Table 3: the model
+# and the ablation whose gap the paper's Figure 2 is about
+BUDGET_CHECK = ("full", "w/o branches")
+
 NOISE_LEVELS = (0.1, 0.3, 0.5)  # Table 4's values, in normalized space
 # How a Table 4 value becomes the noise's standard deviation: the official code draws
 # normal(0, value), i.e. value = std (headline); the paper's text calls it a variance.
@@ -133,7 +137,7 @@ def table_runs(table: str, avail: dict[str, list[str]], profile: Profile,
 def headline_snapshots(profile: Profile) -> tuple[int, ...]:
     """The headline runs' snapshots: the profile's, plus every study budget (the "full" row
     of Table 3 and Table 4's clean column are these same runs, read there)."""
-    studies = {profile.study_iterations, profile.second_reading_iterations}
+    studies = {profile.study_iterations, profile.second_reading_iterations, *profile.budget_check}
     return tuple(sorted(s for s in set(profile.snapshots) | studies if 0 < s < profile.iterations))
 
 
@@ -143,7 +147,8 @@ def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
 
     ``table4`` is Table 4 with the noise value read as a standard deviation (the code's
     reading, the headline); ``table4_variance`` the same study with the paper's word
-    "variance" taken literally (std = sqrt(value))."""
+    "variance" taken literally (std = sqrt(value)); ``table3_budget`` trains the
+    BUDGET_CHECK rows of Table 3 on past the study budget (the profile's ``budget_check``)."""
     if min(profile.study_iterations, profile.second_reading_iterations) <= 0:
         raise ValueError(f"profile {profile.name!r}: every study budget must be positive")
     out = []
@@ -155,6 +160,12 @@ def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
                            profile.iterations, headline_snapshots(profile)))
         elif table == "table3":
             out.append(Job(table, tuple(ablation_runs(avail, seed)), *study))
+        elif table == "table3_budget":
+            if profile.budget_check:  # (nothing to check where the study is the full budget)
+                runs = [r for label in BUDGET_CHECK for r in study_runs(avail, seed, variant=TABLE3[label])]
+                *snaps, last = sorted(set(profile.budget_check))
+                keep = {*snaps, *profile.study_snapshots, profile.study_iterations}
+                out.append(Job(table, tuple(runs), last, tuple(sorted(keep))))
         elif table == "table4":
             out.append(Job(table, tuple(robustness_runs(avail, seed, ("std",))), *study))
         elif table == "table4_variance":
@@ -162,6 +173,6 @@ def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
             out.append(Job(table, tuple(robustness_runs(avail, seed, ("variance",))),
                            profile.second_reading_iterations, snaps))
         else:
-            raise ValueError(f"unknown table {table!r}; known: skelnet, table3, table4, "
-                             "table4_variance")
+            raise ValueError(f"unknown table {table!r}; known: skelnet, table3, "
+                             "table3_budget, table4, table4_variance")
     return out

@@ -245,7 +245,8 @@ def plot_part_gain(gains: dict[str, pd.DataFrame], title: str = "") -> plt.Figur
 
 
 def plot_convergence(table: pd.DataFrame, title: str = "") -> plt.Figure:
-    """Each row's average long-term MoF at every study snapshot, one panel per dataset."""
+    """Each row's average long-term MoF at every iteration it was evaluated at (the study
+    snapshots, and the budget check's for its rows), one panel per dataset."""
     datasets = list(dict.fromkeys(table["dataset"]))
     fig, axes = plt.subplots(1, len(datasets), figsize=(5.5 * len(datasets), 3.8), squeeze=False)
     for ax, dataset in zip(axes[0], datasets):

@@ -24,20 +24,25 @@ class Profile:
     study_iterations: int = 0  # Tables 3 and 4 (ablations, noise), per run
     study_snapshots: tuple[int, ...] = ()
     second_reading_iterations: int = 0  # Table 4 with the noise value read as a variance
+    # Table 3's "full" and "w/o branches" rows trained on past the study budget, with these
+    # snapshots: a measured check of whether the budget settles the table (plan.BUDGET_CHECK)
+    budget_check: tuple[int, ...] = ()
 
 
 PROFILES = {
     "smoke": Profile("smoke", True, 60, (0,), ("srnn8", "win256"),
-                     study_iterations=20, study_snapshots=(10,), second_reading_iterations=10),
-    # studies: 2,000 iterations (the variance reading of Table 4: 1,000). On this 2-core
-    # machine (AVX-512, no AMX) one SkelNet model-iteration costs ~47 ms with two jobs, so
-    # Tables 3 and 4 (about 200 runs) take ~2 h at 2k; the previous trainer's full-model
-    # snapshots put the H3.6M long-term average at 1.197 / 1.181 / 1.187 after 5k / 10k / 15k.
-    # Notebook 05 shows the 1k -> 2k snapshots, i.e. whether the ranking is still moving.
+                     study_iterations=20, study_snapshots=(10,), second_reading_iterations=10,
+                     budget_check=(40,)),
+    # studies: 1,000 iterations per run, both readings of Table 4. On a 2-core AVX-512
+    # machine without AMX one SkelNet model-iteration costs ~40-47 ms with two jobs, so the
+    # ~200 study runs take ~75 min at 1k. The full and w/o-branches rows go on to 4k (about
+    # 20 min more): notebook 05 shows how far the 1k table is from 4k and whether the gap
+    # between the two rows holds. (The previous trainer's full-model snapshots put the H3.6M
+    # long-term average at 1.197 / 1.181 / 1.187 after 5k / 10k / 15k.)
     "cpu": Profile("cpu", False, 15_000, (0,), ("srnn8", "win256"),
                    snapshots=(1_000, 2_000, 3_000, 4_000, 5_000, 10_000, 15_000),
-                   study_iterations=2_000, study_snapshots=(1_000,),
-                   second_reading_iterations=1_000),
+                   study_iterations=1_000, second_reading_iterations=1_000,
+                   budget_check=(2_000, 3_000, 4_000)),
     "paper": Profile("paper", False, PAPER_ITERATIONS, (0,), ("srnn8", "win256"),
                      snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
                      study_iterations=PAPER_ITERATIONS,

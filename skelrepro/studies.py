@@ -20,8 +20,8 @@ from .evaluation import evaluate
 from .experiments import eval_data, evaluate_runs, regime_note
 from .models.skelnet import parameter_count
 from .data.parts import get_partition
-from .plan import (LONG, NOISE_LEVELS, NOISE_READINGS, TABLE3, TABLE3_EXTRA, noise_std, reading_iterations,
-                   study_runs)
+from .plan import (BUDGET_CHECK, LONG, NOISE_LEVELS, NOISE_READINGS, TABLE3, TABLE3_EXTRA,
+                   noise_std, reading_iterations, study_runs)
 from .tables import attach_paper, summary_rows, with_aggregates
 
 METRIC = "MoF25"
@@ -34,10 +34,13 @@ def budget_note(ctx: Context, iteration: int) -> str:
 
 
 # ------------------------------------------------------------------ Table 3
-def ablation_evaluations(ctx: Context, iteration: int, protocol: str) -> dict[str, dict]:
-    """label -> {(dataset, action): Evaluation} for every Table 3 row (and our extra rows)."""
+def ablation_evaluations(ctx: Context, iteration: int, protocol: str,
+                         labels: tuple[str, ...] | None = None) -> dict[str, dict]:
+    """label -> {(dataset, action): Evaluation} for every Table 3 row (and our extra rows),
+    or for ``labels`` only."""
     out = {}
-    for label, variant in {**TABLE3, **TABLE3_EXTRA}.items():
+    rows = {**TABLE3, **TABLE3_EXTRA}
+    for label, variant in ((k, rows[k]) for k in (labels or rows)):
         evals = evaluate_runs(study_runs(ctx.avail, ctx.profile.seeds[:1], variant=variant),
                               ctx.root, ctx.avail, iteration, protocol, ctx.device)
         out[label] = {(run.dataset, action): ev for (run, action), ev in evals.items()}
@@ -144,12 +147,15 @@ def part_errors(evals: dict, dataset: str) -> pd.DataFrame:
 
 
 def convergence_table(ctx: Context, protocol: str, known: dict[int, dict] | None = None) -> pd.DataFrame:
-    """Diagnostic, not a selection: each Table 3 row's average at every study snapshot.
+    """Diagnostic, not a selection: each Table 3 row's average at every study snapshot, and
+    the BUDGET_CHECK rows at the profile's ``budget_check`` iterations past the budget.
     ``known``: {iteration: ablation_evaluations} already computed (not evaluated again)."""
     known = known or {}
+    plan = {it: None for it in sorted({*ctx.profile.study_snapshots, ctx.profile.study_iterations})}
+    plan.update({it: BUDGET_CHECK for it in ctx.profile.budget_check})
     rows = []
-    for it in sorted(set(ctx.profile.study_snapshots) | {ctx.profile.study_iterations}):
-        evaluations = known[it] if it in known else ablation_evaluations(ctx, it, protocol)
+    for it, labels in plan.items():
+        evaluations = known[it] if it in known else ablation_evaluations(ctx, it, protocol, labels)
         for label, evals in evaluations.items():
             for dataset in dict.fromkeys(k[0] for k in evals):
                 values = [ev.summary()[METRIC] for k, ev in evals.items() if k[0] == dataset]
@@ -292,24 +298,30 @@ def branch_summary(evaluations: dict[str, dict[str, dict]]) -> str:
     return "\n".join(lines)
 
 
-def ranking_summary(conv: pd.DataFrame) -> str:
-    """Computed sentences: does the order of the rows still change over the last snapshots?"""
+def budget_summary(conv: pd.DataFrame) -> str:
+    """Computed sentences: how much the rows still move after the study budget, whether the
+    gap between the BUDGET_CHECK rows holds, and (with several all-row snapshots) whether
+    the rows still change rank at the end."""
     lines = []
+    better, worse = BUDGET_CHECK
     for dataset, grp in conv.groupby("dataset", sort=False):
-        its = sorted(grp.iteration.unique())
-        if len(its) < 2:
-            continue
-        order = {it: list(grp[grp.iteration == it].sort_values("average")["row"]) for it in its[-2:]}
-        a, b = order.values()
-        moved = [r for r in a if a.index(r) != b.index(r)]
-        best = grp[grp.iteration == its[-1]].sort_values("average").iloc[0]
-        change = grp[grp.iteration == its[-1]].set_index("row")["average"] - \
-            grp[grp.iteration == its[-2]].set_index("row")["average"]
-        lines.append(f"- **{dataset}**: from {its[-2]:,} to {its[-1]:,} iterations the rows move by "
-                     f"{change.abs().mean():.3f} on average (largest {change.abs().max():.3f}, "
-                     f"{change.abs().idxmax()}); {len(moved)} of {len(a)} rows change rank"
-                     f"{' (' + ', '.join(moved) + ')' if moved else ''}; best at the end: "
-                     f"{best['row']} ({best['average']:.3f}).")
+        avg = grp.pivot_table(index="iteration", columns="row", values="average",
+                              sort=False).sort_index()
+        moved = [f"{row} {col.dropna().iloc[0]:.3f} → {col.dropna().iloc[-1]:.3f} "
+                 f"({col.dropna().index[0]:,} → {col.dropna().index[-1]:,})"
+                 for row, col in avg.items() if col.notna().sum() > 1]
+        gap = (avg[worse] - avg[better]).dropna()
+        text = f"- **{dataset}**: " + ("; ".join(moved) or "every row at one iteration only") + "."
+        if len(gap) > 1:
+            text += (f" Gap {worse} − {better}: " +
+                     ", ".join(f"{g:+.3f} at {it:,}" for it, g in gap.items()) + ".")
+        complete = avg.dropna(axis=0, thresh=len(avg.columns))  # iterations with every row
+        if len(complete) > 1:
+            a, b = (list(complete.loc[it].sort_values().index) for it in complete.index[-2:])
+            rank = [r for r in a if a.index(r) != b.index(r)]
+            text += (f" From {complete.index[-2]:,} to {complete.index[-1]:,}, {len(rank)} of "
+                     f"{len(a)} rows change rank{' (' + ', '.join(rank) + ')' if rank else ''}.")
+        lines.append(text)
     return "\n".join(lines)
 
 

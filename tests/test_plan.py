@@ -10,7 +10,7 @@ from skelrepro.runs import RunConfig
 from skelrepro.train import train_group, train_runs
 
 AVAIL = {"h36m": ["walking", "eating"], "cmu": ["running"]}
-TABLES = ("skelnet", "table3", "table4", "table4_variance")
+TABLES = ("skelnet", "table3", "table3_budget", "table4", "table4_variance")
 
 
 @pytest.mark.parametrize("name", PROFILES)
