@@ -255,7 +255,8 @@ def noise_summary(table: pd.DataFrame) -> str:
                 f"{ours[0.0]:.3f} clean → {ours[top]:.3f} at noise {top}"
                 f" ({ours[top] - ours[0.0]:+.3f}); zero-velocity {zv[0.0]:.3f} → "
                 f"{zv[top]:.3f}; SkelNet ahead of zero-velocity at "
-                f"{len(ahead)}/{len(ours)} levels.")
+                f"{len(ahead)}/{len(ours)} levels (SkelNet − zero-velocity: "
+                + ", ".join(f"{ours[lv] - zv[lv]:+.3f}" for lv in ours.index) + ").")
     return "\n".join(lines)
 
 
