@@ -175,6 +175,9 @@ def plot_prediction(observed: np.ndarray, target: np.ndarray, pred: np.ndarray, 
     return fig
 
 
+PAPER_COLOURS = {"RRNN": "C2", "CSS": "C3", "SkelNet": "C4"}
+
+
 def plot_noise(curves: pd.DataFrame, paper: dict | None = None, title: str = "") -> plt.Figure:
     """Table 4 as a figure: error against noise level, one panel per dataset, one line per
     method (ours solid; ``paper``: {dataset: {method: {level: value}}} as dashed markers)."""
@@ -187,8 +190,8 @@ def plot_noise(curves: pd.DataFrame, paper: dict | None = None, title: str = "")
             ax.plot(grp.level, grp.value, "s" if baseline else "o", label=method,
                     color="C1" if baseline else "C0", ls=":" if "variance" in method else "-",
                     alpha=0.6 if "variance" in method else 1.0)
-        for i, (method, values) in enumerate((paper or {}).get(dataset, {}).items()):
-            ax.plot(list(values), list(values.values()), "x--", color=f"C{i + 2}",
+        for method, values in (paper or {}).get(dataset, {}).items():  # one colour per method
+            ax.plot(list(values), list(values.values()), "x--", color=PAPER_COLOURS.get(method, "C7"),
                     label=f"{method} (paper)")
         ax.set_title(dataset)
         ax.set_xlabel("noise level (Table 4 value)")
@@ -251,7 +254,10 @@ def plot_convergence(table: pd.DataFrame, title: str = "") -> plt.Figure:
     fig, axes = plt.subplots(1, len(datasets), figsize=(5.5 * len(datasets), 3.8), squeeze=False)
     for ax, dataset in zip(axes[0], datasets):
         for row, grp in table[table.dataset == dataset].groupby("row", sort=False):
-            ax.plot(grp.iteration, grp.average, "o-", label=row, lw=1, ms=3)
+            if row.startswith("zero-velocity"):  # no training: a level, not a curve
+                ax.axhline(grp.average.iloc[0], color="gray", ls=":", lw=1, label=row)
+            else:
+                ax.plot(grp.iteration, grp.average, "o-", label=row, lw=1, ms=3)
         ax.set_title(dataset)
         ax.set_xlabel("training iteration")
         ax.set_ylabel("average long-term MoF (rad)")

@@ -34,16 +34,23 @@ def budget_note(ctx: Context, iteration: int) -> str:
 
 
 # ------------------------------------------------------------------ Table 3
+ZV_REFERENCE = "zero-velocity (reference)"
+
+
 def ablation_evaluations(ctx: Context, iteration: int, protocol: str,
                          labels: tuple[str, ...] | None = None) -> dict[str, dict]:
-    """label -> {(dataset, action): Evaluation} for every Table 3 row (and our extra rows),
-    or for ``labels`` only."""
+    """label -> {(dataset, action): Evaluation} for every Table 3 row, our extra rows and
+    zero-velocity as a reference (what a model that has learnt nothing scores); or for
+    ``labels`` only."""
     out = {}
     rows = {**TABLE3, **TABLE3_EXTRA}
     for label, variant in ((k, rows[k]) for k in (labels or rows)):
         evals = evaluate_runs(study_runs(ctx.avail, ctx.profile.seeds[:1], variant=variant),
                               ctx.root, ctx.avail, iteration, protocol, ctx.device)
         out[label] = {(run.dataset, action): ev for (run, action), ev in evals.items()}
+    if labels is None:
+        out[ZV_REFERENCE] = {(d, a): evaluate(eval_data(d, ctx.root, a), a, protocol, LONG, zero_velocity)
+                             for d, acts in ctx.avail.items() for a in acts}
     return out
 
 
@@ -53,10 +60,11 @@ def ablation_table(ctx: Context, evaluations: dict[str, dict[str, dict]], iterat
     rows = []
     for protocol, by_label in evaluations.items():
         for label, evals in by_label.items():
-            variant = {**TABLE3, **TABLE3_EXTRA}[label]
+            variant = {**TABLE3, **TABLE3_EXTRA}.get(label)
             for (dataset, action), ev in evals.items():
                 note = (f"variant {variant}, {parameter_count(variant, dataset):,} parameters; "
-                        f"{regime_note(dataset == 'cmu')}; {budget_note(ctx, iteration)}")
+                        f"{regime_note(dataset == 'cmu')}; {budget_note(ctx, iteration)}"
+                        if variant else "repeats the last observed frame; no training")
                 rows += summary_rows(dataset, protocol, label, action, {METRIC: ev.summary()[METRIC]},
                                      LONG, len(ev.windows), (METRIC,), note=note)
     return attach_paper(with_aggregates(rows), "table3", {k: k for k in TABLE3},
@@ -313,6 +321,9 @@ def budget_summary(conv: pd.DataFrame) -> str:
                  for row, col in avg.items() if col.notna().sum() > 1]
         gap = (avg[worse] - avg[better]).dropna()
         text = f"- **{dataset}**: " + ("; ".join(moved) or "every row at one iteration only") + "."
+        if ZV_REFERENCE in avg:
+            text += f" Zero-velocity (no training): {avg[ZV_REFERENCE].dropna().iloc[0]:.3f}."
+        avg = avg.drop(columns=ZV_REFERENCE, errors="ignore")
         if len(gap) > 1:
             text += (f" Gap {worse} − {better}: " +
                      ", ".join(f"{g:+.3f} at {it:,}" for it, g in gap.items()) + ".")
