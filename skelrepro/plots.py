@@ -253,9 +253,14 @@ def plot_convergence(table: pd.DataFrame, title: str = "") -> plt.Figure:
     datasets = list(dict.fromkeys(table["dataset"]))
     fig, axes = plt.subplots(1, len(datasets), figsize=(5.5 * len(datasets), 3.8), squeeze=False)
     for ax, dataset in zip(axes[0], datasets):
-        for row, grp in table[table.dataset == dataset].groupby("row", sort=False):
+        sel = table[table.dataset == dataset]
+        zv = sel[sel.row.str.startswith("zero-velocity")].average
+        top = zv.max() + 0.1 if len(zv) else np.inf  # rows far above zero-velocity: off scale
+        for row, grp in sel.groupby("row", sort=False):
             if row.startswith("zero-velocity"):  # no training: a level, not a curve
                 ax.axhline(grp.average.iloc[0], color="gray", ls=":", lw=1, label=row)
+            elif grp.average.max() > top:
+                ax.plot([], [], "o", label=f"{row} (off scale: {grp.average.min():.2f}+)", ms=3)
             else:
                 ax.plot(grp.iteration, grp.average, "o-", label=row, lw=1, ms=3)
         ax.set_title(dataset)
