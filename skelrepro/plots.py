@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 
 from .kinematics import SKELETONS, Skeleton, forward_kinematics
+from .provenance import display_path
 from .data.parts import get_partition
 
 PART_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd"]
@@ -146,11 +147,13 @@ def plot_training_curves(logs: dict[str, pd.DataFrame], title: str = "") -> plt.
 
 
 def save(fig: plt.Figure, out_dir: str | Path, name: str) -> Path:
+    """Write ``figures/<name>.png``; returns its path relative to the repository where it
+    lies inside it (what a notebook shows, so executed copies carry no machine's layout)."""
     folder = Path(out_dir) / "figures"
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{name}.png"
     fig.savefig(path, dpi=120, bbox_inches="tight")
-    return path
+    return Path(display_path(path.resolve()))
 
 
 def plot_prediction(observed: np.ndarray, target: np.ndarray, pred: np.ndarray, dataset: str,

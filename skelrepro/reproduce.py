@@ -11,6 +11,7 @@ executed copies go to ``out_dir/executed``. A failing notebook stops the run wit
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import time
 from pathlib import Path
@@ -46,12 +47,13 @@ def run(profile: str, data_dir: str | None, out_dir: str | None,
     for nb in paths:
         start = time.time()
         print(f"[{profile}] {nb.name} ...", flush=True)
-        papermill.execute_notebook(
-            str(nb), str(executed / nb.name), kernel_name="python3", cwd=str(NOTEBOOKS),
-            progress_bar=False,
-            parameters={"profile": profile, "data_dir": data, "out_dir": display_path(ctx.out_dir),
-                        "device": device, "jobs": jobs},
-        )
+        with contextlib.chdir(REPO):  # papermill records the paths it is given: relative ones
+            papermill.execute_notebook(
+                display_path(nb), display_path(executed / nb.name), kernel_name="python3",
+                cwd=str(NOTEBOOKS), progress_bar=False,
+                parameters={"profile": profile, "data_dir": data, "out_dir": display_path(ctx.out_dir),
+                            "device": device, "jobs": jobs},
+            )
         print(f"[{profile}] {nb.name} done in {time.time() - start:.1f} s", flush=True)
         done.append(executed / nb.name)
     return done

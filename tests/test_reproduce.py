@@ -34,6 +34,8 @@ def test_recorded_paths_are_relative_to_the_repository(tmp_path, synthetic_root)
     for folder in (synthetic_root, out):  # recorded as ../..-relative paths, never absolute
         assert re.search(r"(?<!\.\.)" + re.escape(str(folder)), text) is None, folder
     assert "../" in text
+    from skelrepro.provenance import REPO
+    assert str(REPO) not in text  # papermill's input/output paths and the figures' too
 
 
 def test_real_profiles_need_a_data_folder(tmp_path, capsys):
