@@ -14,7 +14,7 @@ import numpy as np
 from .data.dataset import MotionData
 from .metrics import euler_errors, summarize
 from .data.parts import Partition
-from .protocol import SOURCE_LEN, Windows, test_windows, window_frames
+from .protocol import SOURCE_LEN, Windows, window_frames, windows_for
 
 Predictor = Callable[[np.ndarray, int], np.ndarray]
 TEST_NOISE_SEED = 987654321
@@ -65,9 +65,10 @@ def evaluate(
     noise_std: float = 0.0,
     span: int | None = None,
 ) -> Evaluation:
-    """Score ``predict`` on ``action``'s test windows of ``protocol`` at horizon ``t_out``
-    (``span``: see protocol.test_windows)."""
-    windows = test_windows(data, action, protocol, t_out, span)
+    """Score ``predict`` on ``action``'s windows of ``protocol`` at horizon ``t_out``: a test
+    protocol, or ``val`` for the held-out training sequences (``span``: see
+    protocol.test_windows)."""
+    windows = windows_for(data, action, protocol, t_out, span)
     norm = data.normalize(window_frames(data, windows))
     observed = norm[:, :SOURCE_LEN].copy()
     if noise_std:

@@ -25,6 +25,7 @@ from .models.skelnet import VARIANTS, StackedSkelNet, parameter_count
 from .data.parts import get_partition
 from .plan import LONG, SHORT, TABLE2_ACTIONS  # noqa: F401  (notebook 02 reads ex.TABLE2_ACTIONS)
 from .runs import POOLED, RunConfig, run_dir, snapshot_path
+from . import paper as paper_numbers
 from .tables import attach_paper, summary_rows, with_aggregates
 
 
@@ -46,25 +47,28 @@ SHORT_METRICS = ("80ms", "160ms", "240ms", "320ms", "400ms", "MoF10")
 LONG_METRICS = ("560ms", "1000ms", "MoF25")
 
 
-def eval_data(dataset: str, root: str | Path, action: str, pooled: bool | None = None):
+def eval_data(dataset: str, root: str | Path, action: str, pooled: bool | None = None,
+              holdout: bool = False):
     """The data an action is evaluated with. By default the regime of our SkelNet tables:
     H3.6M per-action statistics (the official code), CMU pooled statistics (Li et al.).
+    ``holdout``: statistics without the validation sequences, which are loaded too.
     Cached per process."""
-    return _eval_data(dataset, str(root), action, dataset == "cmu" if pooled is None else pooled)
+    return _eval_data(dataset, str(root), action, dataset == "cmu" if pooled is None else pooled,
+                      holdout)
 
 
 @lru_cache(maxsize=64)
-def _eval_data(dataset: str, root: str, action: str, pooled: bool):
+def _eval_data(dataset: str, root: str, action: str, pooled: bool, holdout: bool):
     spec = get_spec(dataset)
     if pooled:
-        return load(spec, root, evaluable_actions(spec, root), stats="pooled")
-    return load(spec, root, action, stats="per_action")
+        return load(spec, root, evaluable_actions(spec, root), stats="pooled", holdout=holdout)
+    return load(spec, root, action, stats="per_action", holdout=holdout)
 
 
 def run_eval_data(run: RunConfig, root: str | Path, action: str):
-    """Test data normalized with the statistics ``run`` was trained with."""
+    """Test (and validation) data normalized with the statistics ``run`` was trained with."""
     return eval_data(run.dataset, root, action,
-                     pooled=run.action == POOLED or run.stats == "pooled")
+                     pooled=run.action == POOLED or run.stats == "pooled", holdout=run.holdout)
 
 
 def zero_velocity_table(root: str | Path, avail: dict[str, list[str]],
@@ -224,13 +228,43 @@ def export_predictions(evals: dict, out_dir: str | Path, table: str) -> list[Pat
     return paths
 
 
-def rescore(path: str | Path) -> dict[str, float]:
-    """Score an exported predictions file with the library's metric (float64)."""
+def rescore(path: str | Path, columns: int | None = None, zero_velocity: bool = False) -> dict[str, float]:
+    """Score an exported predictions file with the library's metric (float64).
+
+    ``columns``: count only the first that many columns (a diagnostic). ``zero_velocity``:
+    score the last observed frame held still instead of the file's prediction.
+    """
     z = np.load(path)
     spec = get_spec(str(z["dataset"]))
-    errors = euler_errors(z["prediction"].astype(np.float64), z["ground_truth"].astype(np.float64),
-                          spec.euler, observed=z["observed"].astype(np.float64))
-    return summarize(errors)
+    target, observed = z["ground_truth"].astype(np.float64), z["observed"].astype(np.float64)
+    pred = (np.repeat(observed[:, -1:], target.shape[1], axis=1) if zero_velocity
+            else z["prediction"].astype(np.float64))
+    dims = None if columns is None else np.arange(columns)
+    return summarize(euler_errors(pred, target, spec.euler, observed=observed, dims=dims))
+
+
+# The official SkelNet loader reads only the first 96 of the 117 CMU columns (32 of 39
+# triplets), so a metric over its data would skip the last seven triplets.
+OFFICIAL_CMU_COLUMNS = 96
+
+
+def column_cut_table(paths: list[Path], columns: int = OFFICIAL_CMU_COLUMNS) -> pd.DataFrame:
+    """Diagnostic, not a result: exported CMU predictions (and zero-velocity on the same
+    windows) scored on every column and on the first ``columns`` only, beside the paper's
+    SkelNet. It measures how much of the CMU gap a different dim set could explain."""
+    rows = []
+    for path in paths:
+        z = np.load(path)
+        if str(z["dataset"]) != "cmu" or str(z["method"]) != METHOD:
+            continue
+        action, metric = str(z["action"]), f"MoF{z['ground_truth'].shape[1]}"
+        for method, zv in ((METHOD, False), ("zero-velocity", True)):
+            every, cut = (rescore(path, c, zv)[metric] for c in (None, columns))
+            rows.append({"action": action, "method": method, "metric": metric,
+                         "every column": every, f"first {columns}": cut, "change": cut - every,
+                         "paper SkelNet": paper_numbers.lookup(
+                             "table1a" if metric == "MoF25" else "table1b", "cmu", "SkelNet", action, metric)})
+    return pd.DataFrame(rows)
 
 
 def part_curves(runs: dict[str, RunConfig], root: str | Path, action: str, iteration: int,

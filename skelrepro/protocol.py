@@ -7,6 +7,9 @@ Named test protocols (PROTOCOL §2, §4):
 - ``win256``: the same draw continued to 256 windows (the first 8 are ``srnn8``), to show
   how noisy eight windows are.
 - ``all``: every admissible start, stride 1.
+- ``val``: not a test protocol. Windows of the training sequences held out for validation
+  (``load(holdout=True)``), up to ``VALIDATION_WINDOWS`` per action at evenly spaced
+  starts (no random draw, so every choice is scored on the same windows).
 
 A window is 50 observed frames (49 "encoder" frames and the last observed frame at index
 49) followed by ``t_out`` target frames.
@@ -24,6 +27,8 @@ from .data.specs import SeqId
 SOURCE_LEN = 50  # observed frames per window (index 49 = the seed / last observed frame)
 SRNN_SEED = 1234567890
 PROTOCOLS = {"srnn8": 8, "win256": 256, "all": None}
+VALIDATION = "val"
+VALIDATION_WINDOWS = 64
 
 
 @dataclass(frozen=True)
@@ -35,6 +40,11 @@ class Windows:
     t_out: int
     seqs: tuple[SeqId, ...]
     starts: np.ndarray  # (W,) start frame of each window in its 25 fps sequence
+
+    @property
+    def split(self) -> str:
+        """Which of MotionData's sequence dicts the windows come from."""
+        return "val" if self.protocol == VALIDATION else "test"
 
     def __len__(self) -> int:
         return len(self.starts)
@@ -86,10 +96,38 @@ def test_windows(data: MotionData, action: str, protocol: str, t_out: int,
     return Windows(protocol, action, t_out, tuple(seqs[w] for w in which), starts)
 
 
+def validation_windows(data: MotionData, action: str, t_out: int,
+                       n: int = VALIDATION_WINDOWS) -> Windows:
+    """Up to ``n`` windows of ``action``'s held-out training sequences, starts evenly spaced
+    over every start the training sampler could draw (``[low, length - (50 + t_out))``)."""
+    seqs = [s for s in data.val if s[1] == action]
+    if not seqs:
+        raise DataError(f"{data.spec.title} '{action}': no held-out training sequence "
+                        "(load the data with holdout=True)")
+    length = SOURCE_LEN + t_out
+    low = data.spec.train_start_low
+    pairs = [(s, v) for s in seqs for v in range(low, len(data.val[s]) - length)]
+    if not pairs:
+        raise DataError(f"{data.spec.title} '{action}': held-out sequence(s) {seqs} are shorter "
+                        f"than one {length}-frame window")
+    picks = np.unique(np.linspace(0, len(pairs) - 1, min(n, len(pairs))).round().astype(int))
+    return Windows(VALIDATION, action, t_out, tuple(pairs[i][0] for i in picks),
+                   np.array([pairs[i][1] for i in picks], dtype=np.int64))
+
+
+def windows_for(data: MotionData, action: str, protocol: str, t_out: int,
+                span: int | None = None) -> Windows:
+    """The windows a protocol name stands for: a test protocol, or ``val``."""
+    if protocol == VALIDATION:
+        return validation_windows(data, action, t_out)
+    return test_windows(data, action, protocol, t_out, span)
+
+
 def window_frames(data: MotionData, windows: Windows) -> np.ndarray:
     """Raw frames of every window: (W, 50 + t_out, n_cols)."""
     length = SOURCE_LEN + windows.t_out
-    return np.stack([data.test[s][v : v + length] for s, v in zip(windows.seqs, windows.starts)])
+    source = getattr(data, windows.split)
+    return np.stack([source[s][v : v + length] for s, v in zip(windows.seqs, windows.starts)])
 
 
 class TrainSampler:

@@ -33,6 +33,11 @@ PAPER_ITERATIONS = 30_000
 CODE_VERSION = 2  # 2: bulk PCG64 dropout masks (hand-written step). Bump when a change alters trained weights, so old cache entries are not reused
 
 
+# Fields added after the cache was filled enter a run's key only when set, so every
+# existing run keeps its key (and its checkpoints).
+KEYED_WHEN_SET = {"holdout": False}
+
+
 @dataclass(frozen=True)
 class RunConfig:
     dataset: str  # h36m / cmu
@@ -41,6 +46,7 @@ class RunConfig:
     variant: str = "skelnet"  # a name in models.skelnet.VARIANTS
     stats: str = "per_action"  # normalization statistics: per_action / pooled
     noise_std: float = 0.0  # Gaussian input noise in normalized space (robustness study)
+    holdout: bool = False  # train without the validation sequences (data.dataset.load)
     seed: int = 0
     train: TrainConfig = field(default_factory=TrainConfig)
 
@@ -53,7 +59,11 @@ class RunConfig:
                              f"{', '.join(VARIANTS)}") from None
 
     def describe(self) -> dict:
-        return {**asdict(self), "model": asdict(self.model), "code_version": CODE_VERSION}
+        out = {**asdict(self), "model": asdict(self.model), "code_version": CODE_VERSION}
+        for name, default in KEYED_WHEN_SET.items():
+            if out[name] == default:
+                del out[name]
+        return out
 
     def key(self, data_id: str) -> str:
         blob = json.dumps({"run": self.describe(), "data": data_id}, sort_keys=True)
@@ -61,7 +71,9 @@ class RunConfig:
 
     def label(self) -> str:
         noise = f" noise {self.noise_std}" if self.noise_std else ""
-        return f"{self.variant} {self.dataset}/{self.action} T={self.t_out} seed {self.seed}{noise}"
+        holdout = " (validation held out)" if self.holdout else ""
+        return (f"{self.variant} {self.dataset}/{self.action} T={self.t_out} "
+                f"seed {self.seed}{noise}{holdout}")
 
 
 def cache_root() -> Path:

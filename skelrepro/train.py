@@ -43,11 +43,13 @@ def run_seed(run: RunConfig, data_id: str, stream: int) -> int:
 
 
 def load_for_run(run: RunConfig, root: str | Path) -> MotionData:
-    """The data a run trains on: its action (or all actions) with its statistics."""
+    """The data a run trains on: its action (or all actions) with its statistics, less the
+    validation sequences where the run holds them out."""
     spec = get_spec(run.dataset)
     actions = spec.actions if run.action == POOLED else (run.action,)
     stats = "pooled" if run.action == POOLED else run.stats
-    return load(spec, root, actions, stats, require_test=False)  # training needs no test file
+    # training needs no test file
+    return load(spec, root, actions, stats, require_test=False, holdout=run.holdout)
 
 
 @dataclass

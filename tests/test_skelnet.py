@@ -227,6 +227,24 @@ def test_committed_predictions_rescore_to_committed_tables(table, metric):
         assert ex.rescore(path)[metric] == pytest.approx(row["value"].iloc[0], abs=1e-5), path.name
 
 
+def test_column_cut_diagnostic_on_committed_cmu_predictions():
+    folder = RESULTS / "predictions" / "table1a"
+    if not folder.is_dir():
+        pytest.skip(f"{folder} not generated yet (python -m skelrepro.reproduce --profile cpu ...)")
+    zv = pd.read_csv(RESULTS / "tables" / "zero_velocity.csv")
+    zv = zv[(zv.dataset == "cmu") & (zv.protocol == "srnn8") & (zv.metric == "MoF25")]
+    paths = sorted(folder.glob("cmu_*.npz"))
+    cut = ex.column_cut_table(paths)
+    assert set(cut.method) == {ex.METHOD, "zero-velocity"} and len(cut) == 2 * len(
+        [p for p in paths if str(np.load(p)["method"]) == ex.METHOD])
+    assert (cut["first 96"] <= cut["every column"] + 1e-12).all()  # fewer dims, less error
+    for _, row in cut[cut.method == "zero-velocity"].iterrows():
+        # the held-still frame rebuilt from the file scores what notebook 01 reports
+        assert row["every column"] == pytest.approx(zv[zv.action == row.action]["value"].iloc[0], abs=1e-5)
+    path = paths[0]
+    assert ex.rescore(path, columns=117) == ex.rescore(path)
+
+
 def test_test_set_selection_is_the_minimum_and_labelled(synthetic_root, tmp_path, monkeypatch):
     monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
     did = data_id(synthetic_root)

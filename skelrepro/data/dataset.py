@@ -25,6 +25,7 @@ class MotionData:
 
     ``train`` and ``test`` map a sequence id to its raw 25 fps frames (frames, n_cols).
     ``missing`` lists training files that were absent (the model trains on the rest).
+    ``val`` holds the training sequences held out for validation (``load(holdout=True)``).
     """
 
     spec: DatasetSpec
@@ -37,6 +38,7 @@ class MotionData:
     std: np.ndarray
     used: np.ndarray
     missing: list[Path] = field(default_factory=list)
+    val: dict[SeqId, np.ndarray] = field(default_factory=dict)
 
     @property
     def dim(self) -> int:
@@ -83,6 +85,7 @@ def load(
     actions: str | list[str] | tuple[str, ...],
     stats: StatsMode = "per_action",
     require_test: bool = True,
+    holdout: bool = False,
 ) -> MotionData:
     """Load the actions' train and test sequences and their normalization statistics.
 
@@ -90,6 +93,10 @@ def load(
     (SkelNet's regime when one action is given); ``"pooled"`` over every action of the
     dataset (Martinez's multi-action regime). A missing test file raises DataError when
     ``require_test`` (the evaluation needs it); missing training files are recorded.
+
+    ``holdout=True`` carves a validation split from the training data: the first present
+    training sequence of every action leaves ``train`` for ``val`` and the statistics, so
+    nothing about it reaches the model (the test files stay untouched).
     """
     actions = (actions,) if isinstance(actions, str) else tuple(actions)
     if not actions:
@@ -104,18 +111,26 @@ def load(
     stats_actions = spec.actions if stats == "pooled" else actions
     full_rate: list[np.ndarray] = []
     train: dict[SeqId, np.ndarray] = {}
+    val: dict[SeqId, np.ndarray] = {}
     for action in stats_actions:
+        held = False
         for seq in spec.train_ids(action):
             data, path = _read(spec, folder, seq)
             if data is None:
                 missing.append(path)
                 continue
+            if holdout and not held:
+                held = True
+                if action in actions:
+                    val[seq] = data[::2]
+                continue
             full_rate.append(data)
             if action in actions:
                 train[seq] = data[::2]
     if not train:
+        held = f" besides the held-out {', '.join(map(str, val))}" if val else ""
         raise DataError(
-            f"{folder}: no training file found for {', '.join(actions)} "
+            f"{folder}: no training file found for {', '.join(actions)}{held} "
             f"(looked for e.g. {missing[0] if missing else '?'})"
         )
 
@@ -140,7 +155,7 @@ def load(
             f"the standard {spec.title} protocol uses {len(spec.used_dims)}; "
             "the files are not the standard release"
         )
-    return MotionData(spec, folder, actions, stats, train, test, mean, std, used, missing)
+    return MotionData(spec, folder, actions, stats, train, test, mean, std, used, missing, val)
 
 
 def normalization_stats(frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,0 +1,71 @@
+"""The validation split: held-out training sequences, never the test files."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from skelrepro.baselines import zero_velocity
+from skelrepro.data.dataset import load, normalization_stats
+from skelrepro.data.io import DataError, find_motion_file, read_motion_file
+from skelrepro.data.specs import CMU, H36M
+from skelrepro.evaluation import evaluate
+from skelrepro.protocol import SOURCE_LEN, TrainSampler, validation_windows, window_frames
+from skelrepro.runs import RunConfig
+from skelrepro.train import load_for_run
+
+
+@pytest.mark.parametrize("spec", [H36M, CMU], ids=lambda s: s.name)
+def test_first_training_sequence_of_each_action_is_held_out(synthetic_root, spec):
+    full = load(spec, synthetic_root, spec.actions[:2], stats="pooled")
+    held = load(spec, synthetic_root, spec.actions[:2], stats="pooled", holdout=True)
+    for action in spec.actions[:2]:
+        first = next(s for s in full.train_ids(action))
+        assert [s for s in held.val if s[1] == action] == [first]
+        assert first not in held.train
+        np.testing.assert_array_equal(held.val[first], full.train[first])
+        assert set(held.train_ids(action)) == set(full.train_ids(action)) - {first}
+    assert held.test.keys() == full.test.keys()
+
+
+def test_statistics_leave_the_held_out_sequences_out(synthetic_root):
+    held = load(CMU, synthetic_root, "walking", holdout=True)
+    kept = [read_motion_file(find_motion_file(CMU.stem(held.folder, s)), CMU.n_cols)
+            for s in held.train]
+    mean, std, _ = normalization_stats(np.concatenate(kept))
+    np.testing.assert_allclose(held.mean, mean)
+    np.testing.assert_allclose(held.std, std)
+    assert not np.allclose(held.mean, load(CMU, synthetic_root, "walking").mean)
+
+
+def test_a_holdout_run_trains_on_the_rest(synthetic_root):
+    run = RunConfig("cmu", "walking", 25, holdout=True)
+    data = load_for_run(run, synthetic_root)
+    sampler = TrainSampler(data, "walking", 25, seed=0)
+    assert set(sampler.ids) == set(data.train) and not set(sampler.ids) & set(data.val)
+
+
+def test_validation_windows_are_fixed_and_come_from_the_held_out_sequences(synthetic_root):
+    data = load(CMU, synthetic_root, "walking", holdout=True)
+    w = validation_windows(data, "walking", 25)
+    assert 0 < len(w) <= 64 and w.protocol == "val"
+    assert set(w.seqs) <= set(data.val)
+    again = validation_windows(data, "walking", 25)
+    np.testing.assert_array_equal(w.starts, again.starts)
+    frames = window_frames(data, w)
+    for k, (s, v) in enumerate(zip(w.seqs, w.starts)):
+        assert v + SOURCE_LEN + 25 < len(data.val[s])
+        np.testing.assert_array_equal(frames[k], data.val[s][v : v + SOURCE_LEN + 25])
+    ev = evaluate(data, "walking", "val", 25, zero_velocity)
+    assert ev.errors.shape == (len(w), 25) and np.isfinite(ev.errors).all()
+
+
+def test_validation_needs_held_out_data(synthetic_root):
+    with pytest.raises(DataError, match="holdout=True"):
+        validation_windows(load(CMU, synthetic_root, "walking"), "walking", 25)
+
+
+def test_holdout_leaves_existing_run_keys_alone():
+    # keys of runs filled before the split existed: changing them would orphan every cache
+    assert RunConfig("h36m", "walking", 25).key("d") == "85688c39b6af0cee"
+    assert RunConfig("cmu", "all", 25, noise_std=0.3).key("manifest-x") == "91e8697872a16e08"
+    assert RunConfig("cmu", "all", 25, holdout=True).key("d") != RunConfig("cmu", "all", 25).key("d")
