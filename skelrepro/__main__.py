@@ -5,6 +5,7 @@ import argparse
 import sys
 
 from .data.io import DataError
+from .plan import TABLES
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -19,10 +20,10 @@ def main(argv: list[str] | None = None) -> int:
     synth.add_argument("--seed", type=int, default=0)
     train = sub.add_parser("train", help="train every SkelNet run a profile's tables need")
     train.add_argument("--profile", default="cpu")
-    train.add_argument("--tables", nargs="*",
-                       default=["skelnet", "table3", "table3_budget", "table4", "table4_variance"],
-                       help="skelnet (Tables 1a/1b/2, Figure 2), table3, table3_budget, table4, "
-                            "table4_variance")
+    train.add_argument("--tables", nargs="*", default=list(TABLES), choices=TABLES,
+                       help="skelnet: Tables 1a/1b/2 and Figure 2; table3, table3_budget: notebook "
+                            "05; table4, table4_variance: notebook 03; cmu_gap: notebook 07 "
+                            "(default: all)")
     train.add_argument("--data", required=True)
     train.add_argument("--jobs", type=int, default=2)
     train.add_argument("--device", default="cpu")

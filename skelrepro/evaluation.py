@@ -66,7 +66,7 @@ def evaluate(
     span: int | None = None,
 ) -> Evaluation:
     """Score ``predict`` on ``action``'s windows of ``protocol`` at horizon ``t_out``: a test
-    protocol, or ``val`` for the held-out training sequences (``span``: see
+    protocol, or ``val`` / ``train`` for the held-out / training sequences (``span``: see
     protocol.test_windows)."""
     windows = windows_for(data, action, protocol, t_out, span)
     norm = data.normalize(window_frames(data, windows))

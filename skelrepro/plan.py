@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 
 from .profiles import Profile
-from .runs import POOLED, RunConfig
+from .runs import POOLED, RunConfig, TrainConfig
 
 LONG, SHORT = 25, 10
 
@@ -42,6 +42,26 @@ NOISE_LEVELS = (0.1, 0.3, 0.5)  # Table 4's values, in normalized space
 # How a Table 4 value becomes the noise's standard deviation: the official code draws
 # normal(0, value), i.e. value = std (headline); the paper's text calls it a variance.
 NOISE_READINGS = {"std": lambda v: v, "variance": math.sqrt}
+
+
+# Notebook 07: the training-side causes of the CMU gap, one change at a time to the pooled
+# long-term run (label -> RunConfig fields). Every run holds the validation sequences out
+# and is judged on them; its test score is a labelled diagnostic only.
+CMU_GAP = {
+    "headline regime": {},
+    "speed augmentation (rows at rates 1, 2, 3)": {"train_rates": (1, 2, 3)},
+    "no act./dropout after the shared layer": {"variant": "no_final_act"},
+    "L2 weight 0.0001": {"train": TrainConfig(l2=0.0001)},
+    "learning rate 0.005": {"train": TrainConfig(lr=0.005)},
+    "learning rate 0.02": {"train": TrainConfig(lr=0.02)},
+}
+# ... and one model per action instead of the pooled one, with either statistics
+CMU_GAP_PER_ACTION = {"per action": "per_action", "per action, pooled statistics": "pooled"}
+CMU_GAP_REFERENCE = "headline regime"
+
+
+# Every job name jobs() knows, in the order the notebooks use them
+TABLES = ("skelnet", "table3", "table3_budget", "table4", "table4_variance", "cmu_gap")
 
 
 @dataclass(frozen=True)
@@ -112,6 +132,21 @@ def robustness_runs(avail: dict[str, list[str]], seeds: tuple[int, ...],
     return [r for s in sigmas for r in study_runs(avail, seeds, noise_std=s)]
 
 
+def cmu_gap_runs(avail: dict[str, list[str]], seed: int,
+                 per_action: tuple[str, ...]) -> dict[str, list[RunConfig]]:
+    """label -> the runs of each CMU_GAP / CMU_GAP_PER_ACTION configuration (long-term,
+    validation held out): one pooled run, or one per action of ``per_action`` (the
+    evaluable CMU actions with training files of their own)."""
+    if not avail.get("cmu"):
+        return {}
+    out = {label: [headline_run("cmu", POOLED, LONG, seed, holdout=True, **kw)]
+           for label, kw in CMU_GAP.items()}
+    for label, stats in CMU_GAP_PER_ACTION.items():
+        out[label] = [RunConfig("cmu", a, LONG, stats=stats, seed=seed, holdout=True)
+                      for a in per_action]
+    return out
+
+
 TABLE2_ACTIONS = ("eating", "smoking", "discussion")
 
 
@@ -149,7 +184,7 @@ def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
     reading, the headline); ``table4_variance`` the same study with the paper's word
     "variance" taken literally (std = sqrt(value)); ``table3_budget`` trains the
     BUDGET_CHECK rows of Table 3 on past the study budget (the profile's ``budget_check``)."""
-    if min(profile.study_iterations, profile.second_reading_iterations) <= 0:
+    if min(profile.study_iterations, profile.second_reading_iterations, profile.gap_iterations) <= 0:
         raise ValueError(f"profile {profile.name!r}: every study budget must be positive")
     out = []
     study = (profile.study_iterations, profile.study_snapshots)
@@ -168,11 +203,14 @@ def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
                 out.append(Job(table, tuple(runs), last, tuple(sorted(keep))))
         elif table == "table4":
             out.append(Job(table, tuple(robustness_runs(avail, seed, ("std",))), *study))
+        elif table == "cmu_gap":
+            runs = [r for rs in cmu_gap_runs(avail, seed[0], cmu_per_action).values() for r in rs]
+            if runs:
+                out.append(Job(table, tuple(runs), profile.gap_iterations, profile.gap_snapshots))
         elif table == "table4_variance":
             snaps = tuple(s for s in profile.study_snapshots if s < profile.second_reading_iterations)
             out.append(Job(table, tuple(robustness_runs(avail, seed, ("variance",))),
                            profile.second_reading_iterations, snaps))
         else:
-            raise ValueError(f"unknown table {table!r}; known: skelnet, table3, "
-                             "table3_budget, table4, table4_variance")
+            raise ValueError(f"unknown table {table!r}; known: {', '.join(TABLES)}")
     return out

@@ -273,3 +273,25 @@ def plot_convergence(table: pd.DataFrame, title: str = "") -> plt.Figure:
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def plot_split_curves(curve: pd.DataFrame, reference: str, title: str = "") -> plt.Figure:
+    """Average MoF over actions against iterations, one panel per split (train / val): how
+    well each configuration fits the windows it trained on, and the held-out ones.
+    ``reference`` (a label without iterations, e.g. zero-velocity) is drawn as a level."""
+    avg = curve[curve.action == "average"]
+    splits = list(dict.fromkeys(avg["split"]))
+    fig, axes = plt.subplots(1, len(splits), figsize=(5.5 * len(splits), 3.8), squeeze=False, sharey=True)
+    for ax, split in zip(axes[0], splits):
+        for label, grp in avg[avg.split == split].groupby("label", sort=False):
+            if label == reference:
+                ax.axhline(grp.value.iloc[0], color="gray", ls=":", lw=1, label=label)
+            else:
+                ax.plot(grp.iteration, grp.value, "o-", lw=1, ms=3, label=label)
+        ax.set_title({"train": "training windows", "val": "validation windows (held out)"}.get(split, split))
+        ax.set_xlabel("training iteration")
+        ax.set_ylabel("average long-term MoF (rad)")
+    axes[0][-1].legend(fontsize=6, bbox_to_anchor=(1.02, 1), loc="upper left")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig

@@ -27,12 +27,20 @@ class Profile:
     # Table 3's "full" and "w/o branches" rows trained on past the study budget, with these
     # snapshots: a measured check of whether the budget settles the table (plan.BUDGET_CHECK)
     budget_check: tuple[int, ...] = ()
+    # notebook 07 (the CMU gap): each configuration's budget, and the snapshots its
+    # training-window and validation curves are read at
+    gap_iterations: int = 0
+    gap_snapshots: tuple[int, ...] = ()
 
+
+# The CMU gap is read at the paper's budget in every real profile: whether the error still
+# falls by 30k is one of its questions (its 20 runs: ~3.5 h on 2 cores without AMX)
+GAP_SNAPSHOTS = (1_000, 2_000, 5_000, 10_000, 15_000, 20_000, 25_000)
 
 PROFILES = {
     "smoke": Profile("smoke", True, 60, (0,), ("srnn8", "win256"),
                      study_iterations=20, study_snapshots=(10,), second_reading_iterations=10,
-                     budget_check=(40,)),
+                     budget_check=(40,), gap_iterations=20, gap_snapshots=(10,)),
     # studies: 1,000 iterations per run, both readings of Table 4. On a 2-core AVX-512
     # machine without AMX one SkelNet model-iteration costs ~40-47 ms with two jobs, so the
     # ~200 study runs take ~75 min at 1k. The full and w/o-branches rows go on to 4k (about
@@ -42,12 +50,14 @@ PROFILES = {
     "cpu": Profile("cpu", False, 15_000, (0,), ("srnn8", "win256"),
                    snapshots=(1_000, 2_000, 3_000, 4_000, 5_000, 10_000, 15_000),
                    study_iterations=1_000, second_reading_iterations=1_000,
-                   budget_check=(2_000, 3_000, 4_000)),
+                   budget_check=(2_000, 3_000, 4_000),
+                   gap_iterations=PAPER_ITERATIONS, gap_snapshots=GAP_SNAPSHOTS),
     "paper": Profile("paper", False, PAPER_ITERATIONS, (0,), ("srnn8", "win256"),
                      snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
                      study_iterations=PAPER_ITERATIONS,
                      study_snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
-                     second_reading_iterations=PAPER_ITERATIONS),
+                     second_reading_iterations=PAPER_ITERATIONS,
+                     gap_iterations=PAPER_ITERATIONS, gap_snapshots=GAP_SNAPSHOTS),
 }
 
 

@@ -7,9 +7,10 @@ Named test protocols (PROTOCOL §2, §4):
 - ``win256``: the same draw continued to 256 windows (the first 8 are ``srnn8``), to show
   how noisy eight windows are.
 - ``all``: every admissible start, stride 1.
-- ``val``: not a test protocol. Windows of the training sequences held out for validation
-  (``load(holdout=True)``), up to ``VALIDATION_WINDOWS`` per action at evenly spaced
-  starts (no random draw, so every choice is scored on the same windows).
+- ``val`` and ``train``: not test protocols. Windows of the training sequences held out for
+  validation (``load(holdout=True)``), or of those a run trained on (how well it fits them),
+  up to ``SPLIT_WINDOWS`` per action at evenly spaced starts: no random draw, so every
+  choice is scored on the same windows.
 
 A window is 50 observed frames (49 "encoder" frames and the last observed frame at index
 49) followed by ``t_out`` target frames.
@@ -27,8 +28,8 @@ from .data.specs import SeqId
 SOURCE_LEN = 50  # observed frames per window (index 49 = the seed / last observed frame)
 SRNN_SEED = 1234567890
 PROTOCOLS = {"srnn8": 8, "win256": 256, "all": None}
-VALIDATION = "val"
-VALIDATION_WINDOWS = 64
+VALIDATION, TRAINING = "val", "train"  # also the MotionData attributes they read
+SPLIT_WINDOWS = 64
 
 
 @dataclass(frozen=True)
@@ -44,7 +45,7 @@ class Windows:
     @property
     def split(self) -> str:
         """Which of MotionData's sequence dicts the windows come from."""
-        return "val" if self.protocol == VALIDATION else "test"
+        return self.protocol if self.protocol in (VALIDATION, TRAINING) else "test"
 
     def __len__(self) -> int:
         return len(self.starts)
@@ -96,30 +97,32 @@ def test_windows(data: MotionData, action: str, protocol: str, t_out: int,
     return Windows(protocol, action, t_out, tuple(seqs[w] for w in which), starts)
 
 
-def validation_windows(data: MotionData, action: str, t_out: int,
-                       n: int = VALIDATION_WINDOWS) -> Windows:
-    """Up to ``n`` windows of ``action``'s held-out training sequences, starts evenly spaced
-    over every start the training sampler could draw (``[low, length - (50 + t_out))``)."""
-    seqs = [s for s in data.val if s[1] == action]
+def split_windows(data: MotionData, action: str, t_out: int, split: str = VALIDATION,
+                  n: int = SPLIT_WINDOWS) -> Windows:
+    """Up to ``n`` windows of ``action``'s held-out (``val``) or training (``train``)
+    sequences, starts evenly spaced over every start the training sampler could draw
+    (``[low, length - (50 + t_out))``)."""
+    source = getattr(data, split)
+    seqs = [s for s in source if s[1] == action]
     if not seqs:
-        raise DataError(f"{data.spec.title} '{action}': no held-out training sequence "
-                        "(load the data with holdout=True)")
+        raise DataError(f"{data.spec.title} '{action}': no {split} sequence"
+                        + (" (load the data with holdout=True)" if split == VALIDATION else ""))
     length = SOURCE_LEN + t_out
     low = data.spec.train_start_low
-    pairs = [(s, v) for s in seqs for v in range(low, len(data.val[s]) - length)]
+    pairs = [(s, v) for s in seqs for v in range(low, len(source[s]) - length)]
     if not pairs:
-        raise DataError(f"{data.spec.title} '{action}': held-out sequence(s) {seqs} are shorter "
+        raise DataError(f"{data.spec.title} '{action}': {split} sequence(s) {seqs} are shorter "
                         f"than one {length}-frame window")
     picks = np.unique(np.linspace(0, len(pairs) - 1, min(n, len(pairs))).round().astype(int))
-    return Windows(VALIDATION, action, t_out, tuple(pairs[i][0] for i in picks),
+    return Windows(split, action, t_out, tuple(pairs[i][0] for i in picks),
                    np.array([pairs[i][1] for i in picks], dtype=np.int64))
 
 
 def windows_for(data: MotionData, action: str, protocol: str, t_out: int,
                 span: int | None = None) -> Windows:
-    """The windows a protocol name stands for: a test protocol, or ``val``."""
-    if protocol == VALIDATION:
-        return validation_windows(data, action, t_out)
+    """The windows a protocol name stands for: a test protocol, ``val`` or ``train``."""
+    if protocol in (VALIDATION, TRAINING):
+        return split_windows(data, action, t_out, protocol)
     return test_windows(data, action, protocol, t_out, span)
 
 
@@ -132,15 +135,23 @@ def window_frames(data: MotionData, windows: Windows) -> np.ndarray:
 
 class TrainSampler:
     """Training batches as in the reference code: sequences uniform with replacement,
-    start uniform in [low, n - (50 + t_out)), from a seeded numpy RandomState."""
+    start uniform in [low, n - (50 + t_out)), from a seeded numpy RandomState.
+
+    Sequences at other row rates (``data.resampled``, speed augmentation) join the pool as
+    sequences of their own; those too short for one window are left out (``skipped``).
+    """
 
     def __init__(self, data: MotionData, action: str | None, t_out: int, seed: int):
         self.ids = data.train_ids(action)
         if not self.ids:
             raise DataError(f"no training sequences for {action!r}")
-        self.seqs = [data.normalize(data.train[k]) for k in self.ids]
-        self.t_out = t_out
         self.low = data.spec.train_start_low
+        self.t_out = t_out
+        length = SOURCE_LEN + t_out
+        extra = {k: v for k, v in data.resampled.items() if action is None or k[0][1] == action}
+        self.skipped = [k for k, v in extra.items() if len(v) - length <= self.low]
+        self.seqs = [data.normalize(data.train[k]) for k in self.ids] + [
+            data.normalize(v) for k, v in extra.items() if k not in self.skipped]
         self.rng = np.random.RandomState(seed)
 
     def batch(self, size: int) -> np.ndarray:

@@ -14,6 +14,7 @@ import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from .data.dataset import STANDARD_RATE
 from .models.skelnet import VARIANTS, SkelNetConfig
 
 POOLED = "all"  # action name of a model trained on every action of the dataset
@@ -28,6 +29,10 @@ class TrainConfig:
     clip: float = 5.0  # global gradient-norm clip (per model)
     l2: float = 0.001  # explicit 0.001 * sum(0.5 * ||v||^2) over all weights and biases
 
+    def changes(self) -> dict:
+        """The fields that differ from the official optimisation."""
+        return {k: v for k, v in asdict(self).items() if v != getattr(TrainConfig(), k)}
+
 
 PAPER_ITERATIONS = 30_000
 CODE_VERSION = 2  # 2: bulk PCG64 dropout masks (hand-written step). Bump when a change alters trained weights, so old cache entries are not reused
@@ -35,7 +40,7 @@ CODE_VERSION = 2  # 2: bulk PCG64 dropout masks (hand-written step). Bump when a
 
 # Fields added after the cache was filled enter a run's key only when set, so every
 # existing run keeps its key (and its checkpoints).
-KEYED_WHEN_SET = {"holdout": False}
+KEYED_WHEN_SET = {"holdout": False, "train_rates": (STANDARD_RATE,)}
 
 
 @dataclass(frozen=True)
@@ -47,6 +52,7 @@ class RunConfig:
     stats: str = "per_action"  # normalization statistics: per_action / pooled
     noise_std: float = 0.0  # Gaussian input noise in normalized space (robustness study)
     holdout: bool = False  # train without the validation sequences (data.dataset.load)
+    train_rates: tuple[int, ...] = (STANDARD_RATE,)  # row rates of the training files; (1, 2, 3): speed augmentation
     seed: int = 0
     train: TrainConfig = field(default_factory=TrainConfig)
 
@@ -72,8 +78,11 @@ class RunConfig:
     def label(self) -> str:
         noise = f" noise {self.noise_std}" if self.noise_std else ""
         holdout = " (validation held out)" if self.holdout else ""
+        rates = f" rates {self.train_rates}" if self.train_rates != (STANDARD_RATE,) else ""
+        train = "".join(f" {k} {v}" for k, v in self.train.changes().items())
+        stats = " pooled stats" if self.stats == "pooled" and self.action != POOLED else ""
         return (f"{self.variant} {self.dataset}/{self.action} T={self.t_out} "
-                f"seed {self.seed}{noise}{holdout}")
+                f"seed {self.seed}{noise}{rates}{train}{stats}{holdout}")
 
 
 def cache_root() -> Path:

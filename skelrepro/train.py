@@ -49,7 +49,8 @@ def load_for_run(run: RunConfig, root: str | Path) -> MotionData:
     actions = spec.actions if run.action == POOLED else (run.action,)
     stats = "pooled" if run.action == POOLED else run.stats
     # training needs no test file
-    return load(spec, root, actions, stats, require_test=False, holdout=run.holdout)
+    return load(spec, root, actions, stats, require_test=False, holdout=run.holdout,
+                train_rates=run.train_rates)
 
 
 @dataclass

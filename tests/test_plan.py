@@ -4,13 +4,13 @@ import dataclasses
 import pytest
 
 from skelrepro.data.manifest import data_id
-from skelrepro.plan import NOISE_LEVELS, jobs, noise_std, reading_iterations
+from skelrepro.plan import (CMU_GAP, CMU_GAP_PER_ACTION, CMU_GAP_REFERENCE, NOISE_LEVELS, TABLES,
+                            cmu_gap_runs, jobs, noise_std, reading_iterations)
 from skelrepro.profiles import PROFILES
 from skelrepro.runs import RunConfig
 from skelrepro.train import train_group, train_runs
 
 AVAIL = {"h36m": ["walking", "eating"], "cmu": ["running"]}
-TABLES = ("skelnet", "table3", "table3_budget", "table4", "table4_variance")
 
 
 @pytest.mark.parametrize("name", PROFILES)
@@ -51,3 +51,38 @@ def test_a_snapshot_that_was_not_kept_is_an_error(synthetic_root, tmp_path):
     train_group([run], synthetic_root, did, 6, cache=tmp_path, progress=False)
     with pytest.raises(ValueError, match="without keeping a snapshot at 4"):
         train_runs([run], synthetic_root, did, 4, cache=tmp_path, progress=False)
+
+
+def test_cmu_gap_runs_hold_validation_out_and_change_one_thing_each():
+    gap = cmu_gap_runs(AVAIL, 0, per_action=("running",))
+    assert list(gap) == [*CMU_GAP, *CMU_GAP_PER_ACTION]
+    runs = [r for rs in gap.values() for r in rs]
+    assert all(r.holdout and r.dataset == "cmu" and r.t_out == 25 for r in runs)
+    assert len({r.key("d") for r in runs}) == len(runs)  # no two configurations share a run
+    reference = gap[CMU_GAP_REFERENCE][0]
+    for label, fields in CMU_GAP.items():
+        assert gap[label] == [dataclasses.replace(reference, **fields)], label
+    assert [r.action for r in gap["per action"]] == ["running"]
+    assert cmu_gap_runs({"h36m": ["walking"]}, 0, ()) == {}
+    (job,) = jobs(("cmu_gap",), AVAIL, PROFILES["cpu"], ("running",))
+    assert set(job.runs) == set(runs) and job.iterations == PROFILES["cpu"].gap_iterations
+
+
+def test_the_cmu_gap_chooses_on_validation_only():
+    import pandas as pd
+
+    from skelrepro import cmu_gap
+    rows = []
+    for label, val, test in (("headline regime", [1.0, 0.9, 0.95], [0.5, 0.4, 0.3]),
+                             ("speed augmentation (rows at rates 1, 2, 3)", [1.0, 0.8, 0.85], [0.9, 0.9, 0.9])):
+        for it, v, t in zip((10, 20, 30), val, test):
+            rows += [{"label": label, "split": "val", "iteration": it, "action": "average", "value": v},
+                     {"label": label, "split": "train", "iteration": it, "action": "average", "value": t}]
+    rows.append({"label": cmu_gap.ZV, "split": "val", "iteration": None, "action": "average", "value": 0.1})
+    curve = pd.DataFrame(rows)
+    assert cmu_gap.best_iterations(curve) == {"headline regime": 20,
+                                              "speed augmentation (rows at rates 1, 2, 3)": 20}
+    picked = cmu_gap.choice(curve)  # neither the training windows nor zero-velocity decide
+    assert (picked["label"], picked["iteration"], picked["value"]) == (
+        "speed augmentation (rows at rates 1, 2, 3)", 20, 0.8)
+    assert (picked["reference_iteration"], picked["reference_value"]) == (20, 0.9)

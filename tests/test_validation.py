@@ -9,7 +9,7 @@ from skelrepro.data.dataset import load, normalization_stats
 from skelrepro.data.io import DataError, find_motion_file, read_motion_file
 from skelrepro.data.specs import CMU, H36M
 from skelrepro.evaluation import evaluate
-from skelrepro.protocol import SOURCE_LEN, TrainSampler, validation_windows, window_frames
+from skelrepro.protocol import SOURCE_LEN, TrainSampler, split_windows, window_frames
 from skelrepro.runs import RunConfig
 from skelrepro.train import load_for_run
 
@@ -44,12 +44,12 @@ def test_a_holdout_run_trains_on_the_rest(synthetic_root):
     assert set(sampler.ids) == set(data.train) and not set(sampler.ids) & set(data.val)
 
 
-def test_validation_windows_are_fixed_and_come_from_the_held_out_sequences(synthetic_root):
+def test_split_windows_are_fixed_and_come_from_the_held_out_sequences(synthetic_root):
     data = load(CMU, synthetic_root, "walking", holdout=True)
-    w = validation_windows(data, "walking", 25)
+    w = split_windows(data, "walking", 25)
     assert 0 < len(w) <= 64 and w.protocol == "val"
     assert set(w.seqs) <= set(data.val)
-    again = validation_windows(data, "walking", 25)
+    again = split_windows(data, "walking", 25)
     np.testing.assert_array_equal(w.starts, again.starts)
     frames = window_frames(data, w)
     for k, (s, v) in enumerate(zip(w.seqs, w.starts)):
@@ -57,11 +57,15 @@ def test_validation_windows_are_fixed_and_come_from_the_held_out_sequences(synth
         np.testing.assert_array_equal(frames[k], data.val[s][v : v + SOURCE_LEN + 25])
     ev = evaluate(data, "walking", "val", 25, zero_velocity)
     assert ev.errors.shape == (len(w), 25) and np.isfinite(ev.errors).all()
+    fit = split_windows(data, "walking", 25, "train")
+    assert set(fit.seqs) <= set(data.train) and len(fit) == 64
+    np.testing.assert_array_equal(window_frames(data, fit)[0],
+                                  data.train[fit.seqs[0]][fit.starts[0] : fit.starts[0] + 75])
 
 
 def test_validation_needs_held_out_data(synthetic_root):
     with pytest.raises(DataError, match="holdout=True"):
-        validation_windows(load(CMU, synthetic_root, "walking"), "walking", 25)
+        split_windows(load(CMU, synthetic_root, "walking"), "walking", 25)
 
 
 def test_holdout_leaves_existing_run_keys_alone():
@@ -69,3 +73,26 @@ def test_holdout_leaves_existing_run_keys_alone():
     assert RunConfig("h36m", "walking", 25).key("d") == "85688c39b6af0cee"
     assert RunConfig("cmu", "all", 25, noise_std=0.3).key("manifest-x") == "91e8697872a16e08"
     assert RunConfig("cmu", "all", 25, holdout=True).key("d") != RunConfig("cmu", "all", 25).key("d")
+
+
+def test_speed_augmentation_adds_each_file_at_the_other_rates(synthetic_root):
+    plain = load(CMU, synthetic_root, "walking")
+    aug = load(CMU, synthetic_root, "walking", train_rates=(1, 2, 3))
+    assert aug.train.keys() == plain.train.keys()
+    assert set(aug.resampled) == {(s, r) for s in plain.train for r in (1, 3)}
+    for (seq, rate), frames in aug.resampled.items():
+        full = read_motion_file(find_motion_file(CMU.stem(aug.folder, seq)), CMU.n_cols)
+        np.testing.assert_array_equal(frames, full[::rate])
+    np.testing.assert_array_equal(aug.mean, plain.mean)  # statistics stay at the standard rate
+    sampler = TrainSampler(aug, "walking", 25, seed=0)
+    assert len(sampler.seqs) == len(plain.train) + len(aug.resampled) - len(sampler.skipped)
+    assert len(TrainSampler(plain, "walking", 25, seed=0).seqs) == len(plain.train)
+    with pytest.raises(DataError, match="standard 2"):
+        load(CMU, synthetic_root, "walking", train_rates=(1, 3))
+
+
+def test_resampled_sequences_too_short_for_a_window_are_left_out(synthetic_root):
+    aug = load(CMU, synthetic_root, "walking", train_rates=(2, 40))
+    sampler = TrainSampler(aug, "walking", 25, seed=0)
+    assert sampler.skipped == list(aug.resampled)  # 1/40 of a file is shorter than 75 frames
+    assert sampler.batch(4).shape == (4, SOURCE_LEN + 25, aug.dim)

@@ -17,6 +17,7 @@ from .specs import DatasetSpec, SeqId
 
 StatsMode = Literal["per_action", "pooled"]
 STD_EPS = 1e-4
+STANDARD_RATE = 2  # every 2nd row of the 50 Hz files: the 25 fps every protocol uses
 
 
 @dataclass
@@ -26,6 +27,8 @@ class MotionData:
     ``train`` and ``test`` map a sequence id to its raw 25 fps frames (frames, n_cols).
     ``missing`` lists training files that were absent (the model trains on the rest).
     ``val`` holds the training sequences held out for validation (``load(holdout=True)``).
+    ``resampled`` holds training sequences at other row rates, {(id, rate): frames}: the
+    official code's speed augmentation (``load(train_rates=(1, 2, 3))``).
     """
 
     spec: DatasetSpec
@@ -39,6 +42,7 @@ class MotionData:
     used: np.ndarray
     missing: list[Path] = field(default_factory=list)
     val: dict[SeqId, np.ndarray] = field(default_factory=dict)
+    resampled: dict[tuple[SeqId, int], np.ndarray] = field(default_factory=dict)
 
     @property
     def dim(self) -> int:
@@ -86,6 +90,7 @@ def load(
     stats: StatsMode = "per_action",
     require_test: bool = True,
     holdout: bool = False,
+    train_rates: tuple[int, ...] = (STANDARD_RATE,),
 ) -> MotionData:
     """Load the actions' train and test sequences and their normalization statistics.
 
@@ -97,6 +102,11 @@ def load(
     ``holdout=True`` carves a validation split from the training data: the first present
     training sequence of every action leaves ``train`` for ``val`` and the statistics, so
     nothing about it reaches the model (the test files stay untouched).
+
+    ``train_rates``: the row rates training sequences are taken at. ``(1, 2, 3)`` is the
+    official SkelNet loader's speed augmentation (``data_aug=0``): every file also at full
+    rate (motion at half speed) and every 3rd row (1.5x); test files and statistics stay at
+    the standard rate.
     """
     actions = (actions,) if isinstance(actions, str) else tuple(actions)
     if not actions:
@@ -105,6 +115,9 @@ def load(
         spec.check_action(action)
     if stats not in ("per_action", "pooled"):
         raise DataError(f"unknown stats mode {stats!r}; use 'per_action' or 'pooled'")
+    if STANDARD_RATE not in train_rates or any(r < 1 for r in train_rates):
+        raise DataError(f"training rates {train_rates} must be positive and include the "
+                        f"standard {STANDARD_RATE}")
     folder = spec.locate(root)
 
     missing: list[Path] = []
@@ -112,6 +125,7 @@ def load(
     full_rate: list[np.ndarray] = []
     train: dict[SeqId, np.ndarray] = {}
     val: dict[SeqId, np.ndarray] = {}
+    resampled: dict[tuple[SeqId, int], np.ndarray] = {}
     for action in stats_actions:
         held = False
         for seq in spec.train_ids(action):
@@ -126,7 +140,9 @@ def load(
                 continue
             full_rate.append(data)
             if action in actions:
-                train[seq] = data[::2]
+                train[seq] = data[::STANDARD_RATE]
+                for rate in sorted(set(train_rates) - {STANDARD_RATE}):
+                    resampled[(seq, rate)] = data[::rate]
     if not train:
         held = f" besides the held-out {', '.join(map(str, val))}" if val else ""
         raise DataError(
@@ -155,7 +171,8 @@ def load(
             f"the standard {spec.title} protocol uses {len(spec.used_dims)}; "
             "the files are not the standard release"
         )
-    return MotionData(spec, folder, actions, stats, train, test, mean, std, used, missing, val)
+    return MotionData(spec, folder, actions, stats, train, test, mean, std, used, missing, val,
+                      resampled)
 
 
 def normalization_stats(frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
