@@ -1,0 +1,153 @@
+"""C-RNN, the temporal half of Skel-TNet (PROTOCOL §6), as the official TensorFlow code builds it.
+
+One GRU cell of 1024 units with a zero initial state. It never sees the observed frames
+except the last one (the seed): from there it is fed either its own previous output
+(free-running, how it is tested) or the ground-truth frame (teacher-forced). Per step:
+
+    h' = GRU(x, h)
+    y  = W_p h' + b_p                       (1024, linear: TF's OutputProjectionWrapper)
+    z  = Drop(LReLU(W_1 y + b_1))           (512, dropout keep 0.5 in training)
+    x' = x + W_2 z + b_2                    (the pose, residual)
+
+The GRU follows TensorFlow's ``GRUCell``, which applies the reset gate to the state *before*
+the candidate's matmul; ``torch.nn.GRU`` applies it after, so it is a different function:
+
+    [r, u] = sigmoid(W_g [x; h] + b_g),   c = tanh(W_c [x; r * h] + b_c),   h' = u * h + (1 - u) * c
+
+The converging loss (Table 5) trains both passes on the same batch:
+``alpha * MSE(teacher-forced) + beta * MSE(free-running) + l2 * sum(|v|^2 / 2)`` over the two
+decoder FCs only.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from ..protocol import SOURCE_LEN
+
+LRELU_SLOPE = 0.2
+
+
+@dataclass(frozen=True)
+class CRNNConfig:
+    """One C-RNN configuration. Defaults: the paper where it states a value, else the
+    official code (PROTOCOL §6, §9)."""
+
+    hidden: int = 1024
+    projection: int = 1024
+    fc: int = 512
+    dropout: float = 0.5  # TF keep_prob 0.5, after the 512 layer only
+    alpha: float = 1.0  # weight of the teacher-forced MSE
+    beta: float = 0.1  # weight of the free-running MSE (paper; the official flags: 0.2)
+    l2: float = 0.01  # over the decoder FCs (fc 512 and fc pose), weights and biases
+    optimizer: str = "adam"  # the official code; the paper's text says gradient descent
+    lr: float = 5e-5
+    decay: float = 0.95  # lr x decay every decay_every steps
+    decay_every: int = 10_000
+    clip: float = 5.0  # global gradient norm, over every parameter
+
+
+VARIANTS: dict[str, CRNNConfig] = {
+    "crnn": CRNNConfig(),
+    "crnn_code_beta": CRNNConfig(beta=0.2),  # the official driver's flag value
+    "crnn_sampling_loss": CRNNConfig(alpha=0.0, beta=1.0),  # Table 5's "C-RNN (w/o)"
+    "crnn_sgd": CRNNConfig(optimizer="sgd"),  # the paper's text
+}
+
+
+def tf_gru_cell(x: torch.Tensor, h: torch.Tensor, w_g: torch.Tensor, b_g: torch.Tensor,
+                w_c: torch.Tensor, b_c: torch.Tensor) -> torch.Tensor:
+    """TensorFlow's GRUCell: kernels are (input + hidden, out), the gates' halves are (r, u)."""
+    r, u = torch.sigmoid(torch.cat([x, h], -1) @ w_g + b_g).chunk(2, dim=-1)
+    c = torch.tanh(torch.cat([x, r * h], -1) @ w_c + b_c)
+    return u * h + (1 - u) * c
+
+
+def _glorot(fan_in: int, fan_out: int, generator: torch.Generator | None) -> nn.Parameter:
+    """TF's default kernel initializer: U(-a, a), a = sqrt(6 / (fan_in + fan_out))."""
+    a = math.sqrt(6.0 / (fan_in + fan_out))
+    w = torch.empty(fan_in, fan_out, dtype=torch.float64).uniform_(-a, a, generator=generator)
+    return nn.Parameter(w.float())
+
+
+class CRNN(nn.Module):
+    """One C-RNN on ``dim`` normalized pose dims (kernels stored (in, out), as in TF)."""
+
+    def __init__(self, config: CRNNConfig, dim: int, generator: torch.Generator | None = None):
+        super().__init__()
+        self.config, self.dim = config, dim
+        H, P, F_ = config.hidden, config.projection, config.fc
+        self.w_g = _glorot(dim + H, 2 * H, generator)
+        self.b_g = nn.Parameter(torch.ones(2 * H))  # TF: gate bias 1.0 (start by keeping h)
+        self.w_c = _glorot(dim + H, H, generator)
+        self.b_c = nn.Parameter(torch.zeros(H))
+        self.w_p = _glorot(H, P, generator)
+        self.b_p = nn.Parameter(torch.zeros(P))
+        self.w_1 = _glorot(P, F_, generator)
+        self.b_1 = nn.Parameter(torch.zeros(F_))
+        self.w_2 = _glorot(F_, dim, generator)
+        self.b_2 = nn.Parameter(torch.zeros(dim))
+
+    def step(self, x: torch.Tensor, h: torch.Tensor,
+             generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """One frame: (pose x, state h) -> (next pose, next state). Dropout in training mode."""
+        h = tf_gru_cell(x, h, self.w_g, self.b_g, self.w_c, self.b_c)
+        z = F.leaky_relu((h @ self.w_p + self.b_p) @ self.w_1 + self.b_1, LRELU_SLOPE)
+        if self.training and self.config.dropout:
+            keep = 1.0 - self.config.dropout
+            mask = torch.rand(z.shape, generator=generator, device=z.device) < keep
+            z = z * mask / keep
+        return x + z @ self.w_2 + self.b_2, h
+
+    def rollout(self, seed: torch.Tensor, t_out: int, inputs: torch.Tensor | None = None,
+                generator: torch.Generator | None = None) -> torch.Tensor:
+        """(B, dim) seed -> (B, t_out, dim). Free-running (each output fed back) when
+        ``inputs`` is None; teacher-forced otherwise: input t is ``inputs[:, t]`` (the ground
+        truth, frames 49 .. 48 + t_out of a window, whose frame 49 is the seed)."""
+        h = seed.new_zeros(seed.shape[0], self.config.hidden)
+        x, outs = seed, []
+        for t in range(t_out):
+            if inputs is not None:
+                x = inputs[:, t]
+            x, h = self.step(x, h, generator)
+            outs.append(x)
+        return torch.stack(outs, dim=1)
+
+    def l2_term(self) -> torch.Tensor:
+        return 0.5 * sum((p ** 2).sum() for p in (self.w_1, self.b_1, self.w_2, self.b_2))
+
+    def loss(self, window: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+        """The converging loss on a batch of normalized windows (B, 50 + T, dim). The two
+        passes draw independent dropout masks."""
+        c = self.config
+        t_out = window.shape[1] - SOURCE_LEN
+        seed, target = window[:, SOURCE_LEN - 1], window[:, SOURCE_LEN:]
+        loss = c.l2 * self.l2_term()
+        if c.alpha:
+            forced = self.rollout(seed, t_out, window[:, SOURCE_LEN - 1 : -1], generator)
+            loss = loss + c.alpha * F.mse_loss(forced, target)
+        if c.beta:
+            loss = loss + c.beta * F.mse_loss(self.rollout(seed, t_out, generator=generator), target)
+        return loss
+
+    def configure_optimizer(self) -> tuple[torch.optim.Optimizer, torch.optim.lr_scheduler.LRScheduler]:
+        """Adam (TF defaults) or plain SGD, and the step decay of the official code. (TF's
+        Adam adds epsilon to sqrt(v) before bias correction, torch's after: with eps 1e-8
+        the two differ only where v is ~1e-16.)"""
+        c = self.config
+        if c.optimizer == "adam":
+            opt = torch.optim.Adam(self.parameters(), lr=c.lr, betas=(0.9, 0.999), eps=1e-8)
+        elif c.optimizer == "sgd":
+            opt = torch.optim.SGD(self.parameters(), lr=c.lr)
+        else:
+            raise ValueError(f"unknown optimizer {c.optimizer!r}; use adam or sgd")
+        return opt, torch.optim.lr_scheduler.StepLR(opt, c.decay_every, c.decay)
+
+
+def parameter_count(config: CRNNConfig, dim: int) -> int:
+    H, P, F_ = config.hidden, config.projection, config.fc
+    return ((dim + H) * 3 * H + 3 * H) + (H * P + P) + (P * F_ + F_) + (F_ * dim + dim)
