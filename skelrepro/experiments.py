@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 import torch
 
+from . import engine
 from .baselines import zero_velocity
 from .data.check import evaluable_actions, trainable_actions
 from .data.dataset import load
@@ -116,12 +117,15 @@ TABLE2_METRICS = ("80ms", "160ms", "240ms", "320ms", "400ms")
 
 
 def load_model(run: RunConfig, data_id: str, iteration: int, device: str = "cpu",
-               cache: Path | None = None) -> StackedSkelNet:
-    """The K = 1 model of ``run`` at ``iteration`` (its snapshot must exist)."""
+               cache: Path | None = None) -> StackedSkelNet | torch.nn.Module:
+    """The model of ``run`` at ``iteration`` (its snapshot must exist): a K = 1 stack for
+    SkelNet, the family's module otherwise."""
     path = snapshot_path(run, data_id, iteration, cache)
     if not path.is_file():
         raise DataError(f"{path}: no snapshot of {run.label()} at iteration {iteration}; "
                         "train it first (python -m skelrepro train ...)")
+    if run.family != "skelnet":
+        return engine.load(run, path, device)
     model = StackedSkelNet(run.model, run.dataset, 1, [torch.Generator().manual_seed(0)])
     model.load_state_dict(torch.load(path, map_location=device)["state"])
     return model.to(device).eval()
@@ -136,6 +140,12 @@ def skelnet_predictor(model: StackedSkelNet, device: str = "cpu"):
     return predict
 
 
+def run_predictor(run: RunConfig, data_id: str, iteration: int, device: str = "cpu"):
+    """``run``'s snapshot at ``iteration`` as an evaluation.Predictor, whatever its family."""
+    model = load_model(run, data_id, iteration, device)
+    return skelnet_predictor(model, device) if run.family == "skelnet" else engine.predictor(model, device)
+
+
 def run_actions(run: RunConfig, avail: dict[str, list[str]]) -> list[str]:
     """Actions a run is evaluated on: its own, or every evaluable one for a pooled model."""
     return list(avail.get(run.dataset, [])) if run.action == POOLED else [run.action]
@@ -147,7 +157,7 @@ def evaluate_runs(runs: list[RunConfig], root: str | Path, avail: dict[str, list
     did = data_id(root)
     out = {}
     for run in runs:
-        predict = skelnet_predictor(load_model(run, did, iteration, device), device)
+        predict = run_predictor(run, did, iteration, device)
         for action in run_actions(run, avail):
             data = run_eval_data(run, root, action)
             out[(run, action)] = evaluate(data, action, protocol, run.t_out, predict, run.noise_std)
@@ -274,7 +284,7 @@ def part_curves(runs: dict[str, RunConfig], root: str | Path, action: str, itera
     out = {}
     for label, run in runs.items():
         data = run_eval_data(run, root, action)
-        predict = skelnet_predictor(load_model(run, did, iteration, device), device)
+        predict = run_predictor(run, did, iteration, device)
         ev = evaluate(data, action, "srnn8", run.t_out, predict)
         out[label] = ev.part_curves(get_partition(run.dataset, "five"))
     return out

@@ -11,18 +11,25 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import zlib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from .data.dataset import STANDARD_RATE
-from .models.skelnet import VARIANTS, SkelNetConfig
+from .data.dataset import STANDARD_RATE, MotionData, load
+from .data.specs import get_spec
+from .models import crnn, skelnet
+
+# A run's family says which model it trains and how (engine.py); each family names its
+# variants (configurations) in its own module
+FAMILIES = {"skelnet": skelnet.VARIANTS, "crnn": crnn.VARIANTS}
 
 POOLED = "all"  # action name of a model trained on every action of the dataset
 
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """SkelNet's optimisation, as the official code runs it (PROTOCOL §5)."""
+    """SkelNet's optimisation, as the official code runs it (PROTOCOL §5). Other families
+    own their optimizer (their model config) and read only ``batch_size`` here."""
 
     batch_size: int = 16
     lr: float = 0.01  # plain SGD, constant
@@ -40,7 +47,7 @@ CODE_VERSION = 2  # 2: bulk PCG64 dropout masks (hand-written step). Bump when a
 
 # Fields added after the cache was filled enter a run's key only when set, so every
 # existing run keeps its key (and its checkpoints).
-KEYED_WHEN_SET = {"holdout": False, "train_rates": (STANDARD_RATE,)}
+KEYED_WHEN_SET = {"holdout": False, "train_rates": (STANDARD_RATE,), "family": "skelnet"}
 
 
 @dataclass(frozen=True)
@@ -48,21 +55,25 @@ class RunConfig:
     dataset: str  # h36m / cmu
     action: str  # an action, or "all" (one model on every action)
     t_out: int  # 25 long-term, 10 short-term
-    variant: str = "skelnet"  # a name in models.skelnet.VARIANTS
+    variant: str = "skelnet"  # a name in the family's VARIANTS (models/<family>.py)
     stats: str = "per_action"  # normalization statistics: per_action / pooled
     noise_std: float = 0.0  # Gaussian input noise in normalized space (robustness study)
     holdout: bool = False  # train without the validation sequences (data.dataset.load)
     train_rates: tuple[int, ...] = (STANDARD_RATE,)  # row rates of the training files; (1, 2, 3): speed augmentation
     seed: int = 0
     train: TrainConfig = field(default_factory=TrainConfig)
+    family: str = "skelnet"  # a key of FAMILIES
 
     @property
-    def model(self) -> SkelNetConfig:
+    def model(self) -> skelnet.SkelNetConfig | crnn.CRNNConfig:
+        if self.family not in FAMILIES:
+            raise ValueError(f"unknown model family {self.family!r}; known: {', '.join(FAMILIES)}")
+        variants = FAMILIES[self.family]
         try:
-            return VARIANTS[self.variant]
+            return variants[self.variant]
         except KeyError:
-            raise ValueError(f"unknown SkelNet variant {self.variant!r}; known: "
-                             f"{', '.join(VARIANTS)}") from None
+            raise ValueError(f"unknown {self.family} variant {self.variant!r}; known: "
+                             f"{', '.join(variants)}") from None
 
     def describe(self) -> dict:
         out = {**asdict(self), "model": asdict(self.model), "code_version": CODE_VERSION}
@@ -96,3 +107,20 @@ def run_dir(run: RunConfig, data_id: str, cache: Path | None = None) -> Path:
 
 def snapshot_path(run: RunConfig, data_id: str, iteration: int, cache: Path | None = None) -> Path:
     return run_dir(run, data_id, cache) / f"it{iteration:06d}.pt"
+
+
+def run_seed(run: RunConfig, data_id: str, stream: int) -> int:
+    """The seed of one of a run's random streams: 0 the sampler; 1 SkelNet's input noise,
+    an engine model's dropout; 2 the initial weights (and SkelNet's dropout after them)."""
+    return zlib.crc32(f"{run.key(data_id)}/{stream}".encode())
+
+
+def load_for_run(run: RunConfig, root: str | Path) -> MotionData:
+    """The data a run trains on: its action (or all actions) with its statistics, less the
+    validation sequences where the run holds them out."""
+    spec = get_spec(run.dataset)
+    actions = spec.actions if run.action == POOLED else (run.action,)
+    stats = "pooled" if run.action == POOLED else run.stats
+    # training needs no test file
+    return load(spec, root, actions, stats, require_test=False, holdout=run.holdout,
+                train_rates=run.train_rates)

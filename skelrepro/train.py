@@ -1,4 +1,7 @@
-"""Training SkelNet runs: many at once, deterministic, resumable.
+"""Training runs: many at once, deterministic, resumable.
+
+SkelNet runs take the stacked fast path below; runs of every other family are trained one
+per task by the generic loop of :mod:`engine`. Both share the cache layout and resume rules.
 
 Runs whose models have the same shape are stacked into one :class:`StackedSkelNet` and
 trained together; each keeps its own data sampler, initial weights, dropout masks, input
@@ -10,10 +13,6 @@ each run are written at the requested iterations. The step's gradients are hand-
 """
 from __future__ import annotations
 
-import csv
-import json
-import os
-import zlib
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from multiprocessing import get_context
@@ -23,12 +22,12 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from .data.dataset import MotionData, load
-from .data.specs import get_spec
+from . import engine
+from .checkpoints import atomic_save, checkpoint_path, resume_iteration, write_config, write_log
 from .models.skelnet import StackedSkelNet, parameter_count
 from .models.skelnet_backprop import loss_and_grad
 from .protocol import SOURCE_LEN, TrainSampler
-from .runs import POOLED, RunConfig, cache_root, run_dir, snapshot_path
+from .runs import POOLED, RunConfig, cache_root, load_for_run, run_dir, run_seed, snapshot_path
 
 LOG_EVERY = 100
 
@@ -38,44 +37,12 @@ def set_threads(n: int = 1) -> None:
     torch.set_num_threads(n)
 
 
-def run_seed(run: RunConfig, data_id: str, stream: int) -> int:
-    return zlib.crc32(f"{run.key(data_id)}/{stream}".encode())
-
-
-def load_for_run(run: RunConfig, root: str | Path) -> MotionData:
-    """The data a run trains on: its action (or all actions) with its statistics, less the
-    validation sequences where the run holds them out."""
-    spec = get_spec(run.dataset)
-    actions = spec.actions if run.action == POOLED else (run.action,)
-    stats = "pooled" if run.action == POOLED else run.stats
-    # training needs no test file
-    return load(spec, root, actions, stats, require_test=False, holdout=run.holdout,
-                train_rates=run.train_rates)
-
-
 @dataclass
 class _Member:
     run: RunConfig
     sampler: TrainSampler
     noise_rng: np.random.RandomState
     log: list[dict]
-
-
-def checkpoint_path(run: RunConfig, data_id: str, cache: Path | None = None) -> Path:
-    """A run's own resume point (weights, its random streams, its log)."""
-    return run_dir(run, data_id, cache) / "checkpoint.pt"
-
-
-def resume_iteration(run: RunConfig, data_id: str, cache: Path | None = None) -> int:
-    path = checkpoint_path(run, data_id, cache)
-    return int(torch.load(path, weights_only=False)["iteration"]) if path.exists() else 0
-
-
-def _atomic_save(obj, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
 
 
 def train_group(
@@ -117,9 +84,7 @@ def train_group(
         raise ValueError(f"runs stacked in one group must resume from one iteration, got {sorted(starts)}")
     start = starts.pop()
     for run in runs:
-        rdir = run_dir(run, data_id, cache)
-        rdir.mkdir(parents=True, exist_ok=True)
-        (rdir / "config.json").write_text(_json(run, data_id))
+        write_config(run, data_id, cache)
 
     tc = first.train
     model.train()
@@ -141,13 +106,13 @@ def train_group(
         done = it + 1
         if done in snapshots:
             for i, m in enumerate(members):
-                _atomic_save({"state": model.select(i).state_dict(), "iteration": done,
+                atomic_save({"state": model.select(i).state_dict(), "iteration": done,
                               "config": m.run.describe()},
                              snapshot_path(m.run, data_id, done, cache))
-                _write_log(m, run_dir(m.run, data_id, cache) / "log.csv")
+                write_log(m.log, run_dir(m.run, data_id, cache) / "log.csv")
         if done % checkpoint_every == 0 or done == iterations:
             for i, m in enumerate(members):
-                _atomic_save(_checkpoint(done, model, i, m), checkpoint_path(m.run, data_id, cache))
+                atomic_save(_checkpoint(done, model, i, m), checkpoint_path(m.run, data_id, cache))
         if stop_after is not None and done >= stop_after:
             break
     bar.close()
@@ -203,19 +168,6 @@ def _restore(ckpt: dict, model: StackedSkelNet, index: int, member: _Member) -> 
     return int(ckpt["iteration"])
 
 
-def _write_log(member: _Member, path: Path) -> None:
-    tmp = path.with_suffix(".tmp")
-    with open(tmp, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=["iteration", "loss", "mse"])
-        writer.writeheader()
-        writer.writerows(member.log)
-    os.replace(tmp, path)
-
-
-def _json(run: RunConfig, data_id: str) -> str:
-    return json.dumps({"key": run.key(data_id), "data_id": data_id, **run.describe()}, indent=2)
-
-
 def plan_groups(runs: list[RunConfig], jobs: int,
                 starts: dict[RunConfig, int] | None = None) -> list[list[RunConfig]]:
     """Stack runs of one shape that resume from the same iteration (``starts``, default 0);
@@ -264,7 +216,11 @@ def _makespan(groups: list[list[RunConfig]], jobs: int) -> int:
 def _worker(args) -> None:
     set_threads(1)
     runs, root, data_id, iterations, snapshots, cache, device, progress = args
-    train_group(runs, root, data_id, iterations, snapshots, cache, device, progress=progress)
+    if runs[0].family == "skelnet":
+        train_group(runs, root, data_id, iterations, snapshots, cache, device, progress=progress)
+    else:
+        (run,) = runs
+        engine.train_run(run, root, data_id, iterations, snapshots, cache, device, progress=progress)
 
 
 def train_runs(
@@ -292,7 +248,10 @@ def train_runs(
         raise ValueError(f"{run_dir(past[0], data_id, cache)}: trained to {starts[past[0]]:,} "
                          f"iterations without keeping a snapshot at {iterations:,} (and "
                          f"{len(past) - 1} more runs); the plan must list it among the snapshots")
-    groups = plan_groups(todo, jobs, starts)
+    stacked = [r for r in todo if r.family == "skelnet"]
+    # engine runs first: one big model each, the longest tasks
+    groups = [[r] for r in todo if r.family != "skelnet"]
+    groups += plan_groups(stacked, jobs, starts) if stacked else []
     tasks = [(g, str(root), data_id, iterations, snapshots, cache, device, progress) for g in groups]
     if jobs <= 1 or len(groups) == 1:
         for t in tasks:

@@ -1,0 +1,47 @@
+"""A run's files in the cache besides its snapshots: config.json, the resume checkpoint and
+the training log, each written atomically (a killed job never leaves half a file)."""
+from __future__ import annotations
+
+import csv
+import json
+import os
+from pathlib import Path
+
+import torch
+
+from .runs import RunConfig, run_dir
+
+
+def checkpoint_path(run: RunConfig, data_id: str, cache: Path | None = None) -> Path:
+    """A run's own resume point (weights, optimizer state, its random streams, its log)."""
+    return run_dir(run, data_id, cache) / "checkpoint.pt"
+
+
+def resume_iteration(run: RunConfig, data_id: str, cache: Path | None = None) -> int:
+    path = checkpoint_path(run, data_id, cache)
+    return int(torch.load(path, weights_only=False)["iteration"]) if path.exists() else 0
+
+
+def atomic_save(obj, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def write_log(log: list[dict], path: Path) -> None:
+    """log.csv: one row per logged iteration (the columns of the first row)."""
+    tmp = path.with_suffix(".tmp")
+    with open(tmp, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(log[0]) if log else ["iteration", "loss"])
+        writer.writeheader()
+        writer.writerows(log)
+    os.replace(tmp, path)
+
+
+def write_config(run: RunConfig, data_id: str, cache: Path | None = None) -> None:
+    """config.json: the run's key, data and full configuration (for a reader of the cache)."""
+    rdir = run_dir(run, data_id, cache)
+    rdir.mkdir(parents=True, exist_ok=True)
+    text = json.dumps({"key": run.key(data_id), "data_id": data_id, **run.describe()}, indent=2)
+    (rdir / "config.json").write_text(text)
