@@ -11,6 +11,8 @@ import torch
 
 from .runs import RunConfig, run_dir
 
+LOG_EVERY = 100  # iterations between two rows of a run's log
+
 
 def checkpoint_path(run: RunConfig, data_id: str, cache: Path | None = None) -> Path:
     """A run's own resume point (weights, optimizer state, its random streams, its log)."""

@@ -34,17 +34,26 @@ def gap_actions(ctx: Context) -> tuple[str, ...]:
 
 
 def gap_evaluations(ctx: Context, iteration: int, protocol: str) -> dict[str, dict[str, object]]:
-    """label -> {action: Evaluation} for every configuration at ``iteration``, plus
-    zero-velocity on the same windows (data of the headline regime, validation held out)."""
+    """label -> {action: Evaluation} for every configuration at ``iteration``."""
     actions = gap_actions(ctx)
-    avail = {"cmu": list(actions)}
     out: dict[str, dict] = {}
     for label, runs in cmu_gap_runs(ctx.avail, ctx.profile.seeds[0], actions).items():
-        evals = evaluate_runs(runs, ctx.root, avail, iteration, protocol, ctx.device)
+        evals = evaluate_runs(runs, ctx.root, {"cmu": list(actions)}, iteration, protocol, ctx.device)
         out[label] = {action: ev for (_, action), ev in evals.items()}
-    out[ZV] = {a: evaluate(eval_data("cmu", ctx.root, a, holdout=True), a, protocol, LONG, zero_velocity)
-               for a in actions}
     return out
+
+
+def zero_velocity_evaluations(ctx: Context, protocol: str) -> dict[str, object]:
+    """{action: Evaluation} of zero-velocity on the same windows (it learns nothing)."""
+    return {a: evaluate(eval_data("cmu", ctx.root, a, holdout=True), a, protocol, LONG, zero_velocity)
+            for a in gap_actions(ctx)}
+
+
+def _rows(label: str, split: str, iteration: int | None, evals: dict) -> list[dict]:
+    values = {a: ev.summary()[METRIC] for a, ev in evals.items()}
+    values["average"] = float(np.mean(list(values.values())))
+    return [{"label": label, "split": split, "iteration": iteration, "action": a, "value": v}
+            for a, v in values.items()]
 
 
 def split_table(ctx: Context) -> pd.DataFrame:
@@ -91,12 +100,8 @@ def curves(ctx: Context) -> pd.DataFrame:
     for split in (TRAINING, VALIDATION):
         for it in iterations(ctx):
             for label, evals in gap_evaluations(ctx, it, split).items():
-                if label == ZV and it != iterations(ctx)[0]:
-                    continue
-                values = {a: ev.summary()[METRIC] for a, ev in evals.items()}
-                values["average"] = float(np.mean(list(values.values())))
-                rows += [{"label": label, "split": split, "iteration": None if label == ZV else it,
-                          "action": a, "value": v} for a, v in values.items()]
+                rows += _rows(label, split, it, evals)
+        rows += _rows(ZV, split, None, zero_velocity_evaluations(ctx, split))
     return pd.DataFrame(rows)
 
 
@@ -120,31 +125,24 @@ def choice(curve: pd.DataFrame) -> dict:
             "reference_iteration": at[CMU_GAP_REFERENCE], "reference_value": best[CMU_GAP_REFERENCE]}
 
 
-def verdicts(ctx: Context, curve: pd.DataFrame) -> pd.DataFrame:
-    """Each configuration against the reference, both at their best validation iteration:
-    the validation difference (reference - configuration, > 0 = the change helps) with a
-    95% interval over the validation windows, and whether validation supports keeping it."""
-    best_it = best_iterations(curve)
-    cache: dict[int, dict] = {}
-
-    def at(label: str) -> dict:
-        it = best_it[label]
-        if it not in cache:
-            cache[it] = gap_evaluations(ctx, it, VALIDATION)
-        return {("cmu", a): ev for a, ev in cache[it][label].items()}
-
-    reference = at(CMU_GAP_REFERENCE)
+def verdicts(ctx: Context) -> pd.DataFrame:
+    """Each configuration against the reference at the fixed budget (no snapshot picked, so
+    the windows that judge are not the ones that chose): the validation difference
+    (reference - configuration, > 0 = the change helps), a 95% interval from resampling the
+    validation windows, and whether validation supports keeping the change. The windows of
+    one action overlap (one held-out file each), so the interval is, if anything, too narrow."""
+    budget = ctx.profile.gap_iterations
+    evals = {label: {("cmu", a): ev for a, ev in by_action.items()}
+             for label, by_action in gap_evaluations(ctx, budget, VALIDATION).items()}
     rows = []
-    for label in best_it:
+    for label, ev in evals.items():
         if label == CMU_GAP_REFERENCE:
             continue
-        d = paired_difference(at(label), reference)
+        d = paired_difference(ev, evals[CMU_GAP_REFERENCE])
         verdict = ("helps" if d["ci_low"] > 0 else "hurts" if d["ci_high"] < 0
                    else "no difference the validation windows can show")
-        rows.append({"configuration": label, "best iteration": best_it[label],
-                     "reference best iteration": best_it[CMU_GAP_REFERENCE],
-                     "val. gain": d["difference"], "ci low": d["ci_low"], "ci high": d["ci_high"],
-                     "verdict": verdict})
+        rows.append({"configuration": label, "iteration": budget, "val. gain": d["difference"],
+                     "ci low": d["ci_low"], "ci high": d["ci_high"], "verdict": verdict})
     return pd.DataFrame(rows)
 
 
@@ -155,8 +153,9 @@ def test_diagnostic(ctx: Context, curve: pd.DataFrame, protocols: tuple[str, ...
     rows = []
     for protocol in protocols:
         by_it = {it: gap_evaluations(ctx, it, protocol) for it in sorted(set(best_it.values()))}
+        zv = zero_velocity_evaluations(ctx, protocol)
         for label in [*best_it, ZV]:
-            evals = by_it[best_it[label]][label] if label != ZV else next(iter(by_it.values()))[ZV]
+            evals = by_it[best_it[label]][label] if label != ZV else zv
             for action, ev in evals.items():
                 paper = lookup("table1a", "cmu", "SkelNet", action, METRIC) if not ctx.synthetic else None
                 rows.append({"protocol": protocol, "label": label, "action": action,

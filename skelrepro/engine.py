@@ -16,13 +16,12 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
-from .checkpoints import atomic_save, checkpoint_path, write_config, write_log
+from .checkpoints import LOG_EVERY, atomic_save, checkpoint_path, write_config, write_log
 from .data.specs import get_spec
 from .models.crnn import CRNN
 from .protocol import SOURCE_LEN, TrainSampler
 from .runs import POOLED, RunConfig, cache_root, load_for_run, run_dir, run_seed, snapshot_path
 
-LOG_EVERY = 100
 
 
 def build(run: RunConfig, generator: torch.Generator | None = None) -> nn.Module:
@@ -52,8 +51,13 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
     ``stop_after`` ends early without a final checkpoint (tests use it to simulate a kill)."""
     if run.noise_std:
         raise ValueError(f"{run.label()}: input noise is applied by SkelNet's trainer only so far")
+    if set(run.train.changes()) - {"batch_size"}:
+        raise ValueError(f"{run.label()}: a {run.family} run's optimisation is its model config's "
+                         f"(models/{run.family}.py); RunConfig.train sets only batch_size here")
     cache = cache or cache_root()
     data = load_for_run(run, root)
+    # (the official C-RNN draws 10 + T frame windows; ours are the shared 50 + T ones, so its
+    # seed frames start later in each file: issue 7 makes the window length the family's)
     sampler = TrainSampler(data, None if run.action == POOLED else run.action, run.t_out,
                            seed=run_seed(run, data_id, 0))
     # streams: 0 the sampler, 1 dropout (SkelNet: its input noise), 2 the initial weights
@@ -102,7 +106,7 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
     bar.close()
 
 
-def load(run: RunConfig, path: Path, device: str = "cpu") -> nn.Module:
+def load_snapshot(run: RunConfig, path: Path, device: str = "cpu") -> nn.Module:
     """A snapshot of an engine-trained run, in inference mode."""
     model = build(run)
     model.load_state_dict(torch.load(path, map_location=device)["state"])

@@ -25,8 +25,8 @@ from .metrics import euler_errors, summarize
 from .models.skelnet import VARIANTS, StackedSkelNet, parameter_count
 from .data.parts import get_partition
 from .plan import LONG, SHORT, TABLE2_ACTIONS  # noqa: F401  (notebook 02 reads ex.TABLE2_ACTIONS)
-from .runs import POOLED, RunConfig, run_dir, snapshot_path
 from . import paper as paper_numbers
+from .runs import POOLED, RunConfig, run_dir, snapshot_path
 from .tables import attach_paper, summary_rows, with_aggregates
 
 
@@ -125,7 +125,7 @@ def load_model(run: RunConfig, data_id: str, iteration: int, device: str = "cpu"
         raise DataError(f"{path}: no snapshot of {run.label()} at iteration {iteration}; "
                         "train it first (python -m skelrepro train ...)")
     if run.family != "skelnet":
-        return engine.load(run, path, device)
+        return engine.load_snapshot(run, path, device)
     model = StackedSkelNet(run.model, run.dataset, 1, [torch.Generator().manual_seed(0)])
     model.load_state_dict(torch.load(path, map_location=device)["state"])
     return model.to(device).eval()

@@ -267,9 +267,15 @@ def plot_convergence(table: pd.DataFrame, title: str = "") -> plt.Figure:
             else:
                 ax.plot(grp.iteration, grp.average, "o-", label=row, lw=1, ms=3)
         ax.set_title(dataset)
+    return _iteration_panels(fig, axes[0], title)
+
+
+def _iteration_panels(fig: plt.Figure, axes, title: str) -> plt.Figure:
+    """Label panels of average long-term MoF against training iterations, legend outside."""
+    for ax in axes:
         ax.set_xlabel("training iteration")
         ax.set_ylabel("average long-term MoF (rad)")
-    axes[0][-1].legend(fontsize=6, bbox_to_anchor=(1.02, 1), loc="upper left")
+    axes[-1].legend(fontsize=6, bbox_to_anchor=(1.02, 1), loc="upper left")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
@@ -289,9 +295,4 @@ def plot_split_curves(curve: pd.DataFrame, reference: str, title: str = "") -> p
             else:
                 ax.plot(grp.iteration, grp.value, "o-", lw=1, ms=3, label=label)
         ax.set_title({"train": "training windows", "val": "validation windows (held out)"}.get(split, split))
-        ax.set_xlabel("training iteration")
-        ax.set_ylabel("average long-term MoF (rad)")
-    axes[0][-1].legend(fontsize=6, bbox_to_anchor=(1.02, 1), loc="upper left")
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    return fig
+    return _iteration_panels(fig, axes[0], title)

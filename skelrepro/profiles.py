@@ -34,7 +34,8 @@ class Profile:
 
 
 # The CMU gap is read at the paper's budget in every real profile: whether the error still
-# falls by 30k is one of its questions (its 20 runs: ~3.5 h on 2 cores without AMX)
+# falls by 30k is one of its questions (16 runs on our copy: 6 pooled, 2 x 5 per action;
+# ~3 h on 2 cores without AMX, estimated at 45 ms per model-iteration)
 GAP_SNAPSHOTS = (1_000, 2_000, 5_000, 10_000, 15_000, 20_000, 25_000)
 
 PROFILES = {

@@ -1,4 +1,5 @@
-"""A training run as data: its frozen configuration, its key, and its cache folder.
+"""A training run as data: its frozen configuration, its key, its cache folder, the seeds
+of its random streams and the data it trains on.
 
 A run's key hashes everything that determines its weights (dataset, action, horizon,
 model variant, training hyperparameters, noise, seed) plus the identity of the data.
@@ -12,7 +13,7 @@ import hashlib
 import json
 import os
 import zlib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 from .data.dataset import STANDARD_RATE, MotionData, load
@@ -45,9 +46,9 @@ PAPER_ITERATIONS = 30_000
 CODE_VERSION = 2  # 2: bulk PCG64 dropout masks (hand-written step). Bump when a change alters trained weights, so old cache entries are not reused
 
 
-# Fields added after the cache was filled enter a run's key only when set, so every
-# existing run keeps its key (and its checkpoints).
-KEYED_WHEN_SET = {"holdout": False, "train_rates": (STANDARD_RATE,), "family": "skelnet"}
+# Fields added after the cache was filled enter a run's key only when they differ from
+# their default, so every existing run keeps its key (and its checkpoints).
+KEYED_WHEN_SET = ("holdout", "train_rates", "family")
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,10 @@ class RunConfig:
     train: TrainConfig = field(default_factory=TrainConfig)
     family: str = "skelnet"  # a key of FAMILIES
 
+    def __post_init__(self) -> None:
+        # one spelling per set of rates, so equal runs share a key (and a hashable field)
+        object.__setattr__(self, "train_rates", tuple(sorted(set(self.train_rates))))
+
     @property
     def model(self) -> skelnet.SkelNetConfig | crnn.CRNNConfig:
         if self.family not in FAMILIES:
@@ -77,7 +82,8 @@ class RunConfig:
 
     def describe(self) -> dict:
         out = {**asdict(self), "model": asdict(self.model), "code_version": CODE_VERSION}
-        for name, default in KEYED_WHEN_SET.items():
+        defaults = {f.name: f.default for f in fields(RunConfig) if f.name in KEYED_WHEN_SET}
+        for name, default in defaults.items():
             if out[name] == default:
                 del out[name]
         return out

@@ -23,13 +23,13 @@ import torch
 from tqdm import tqdm
 
 from . import engine
-from .checkpoints import atomic_save, checkpoint_path, resume_iteration, write_config, write_log
+from .checkpoints import (LOG_EVERY, atomic_save, checkpoint_path, resume_iteration, write_config,
+                          write_log)
 from .models.skelnet import StackedSkelNet, parameter_count
 from .models.skelnet_backprop import loss_and_grad
 from .protocol import SOURCE_LEN, TrainSampler
 from .runs import POOLED, RunConfig, cache_root, load_for_run, run_dir, run_seed, snapshot_path
 
-LOG_EVERY = 100
 
 
 def set_threads(n: int = 1) -> None:

@@ -11,7 +11,7 @@ from skelrepro import experiments as ex
 from skelrepro.checkpoints import resume_iteration
 from skelrepro.data.manifest import data_id
 from skelrepro.engine import train_run
-from skelrepro.runs import RunConfig, run_seed, snapshot_path
+from skelrepro.runs import RunConfig, TrainConfig, run_seed, snapshot_path
 from skelrepro.train import train_runs
 
 CRNN_RUN = RunConfig("h36m", "walking", 10, family="crnn", variant="crnn")
@@ -62,3 +62,5 @@ def test_family_enters_the_key_and_variants_are_checked():
         RunConfig("h36m", "walking", 10, family="rrnn").model
     with pytest.raises(ValueError, match="noise"):
         train_run(dataclasses.replace(CRNN_RUN, noise_std=0.1), ".", "d", 1)
+    with pytest.raises(ValueError, match="sets only batch_size"):  # SkelNet's SGD would be ignored
+        train_run(dataclasses.replace(CRNN_RUN, train=TrainConfig(lr=0.5)), ".", "d", 1)

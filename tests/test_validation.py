@@ -10,8 +10,7 @@ from skelrepro.data.io import DataError, find_motion_file, read_motion_file
 from skelrepro.data.specs import CMU, H36M
 from skelrepro.evaluation import evaluate
 from skelrepro.protocol import SOURCE_LEN, TrainSampler, split_windows, window_frames
-from skelrepro.runs import RunConfig
-from skelrepro.train import load_for_run
+from skelrepro.runs import RunConfig, load_for_run
 
 
 @pytest.mark.parametrize("spec", [H36M, CMU], ids=lambda s: s.name)
@@ -73,6 +72,10 @@ def test_holdout_leaves_existing_run_keys_alone():
     assert RunConfig("h36m", "walking", 25).key("d") == "85688c39b6af0cee"
     assert RunConfig("cmu", "all", 25, noise_std=0.3).key("manifest-x") == "91e8697872a16e08"
     assert RunConfig("cmu", "all", 25, holdout=True).key("d") != RunConfig("cmu", "all", 25).key("d")
+    # one key per set of rates, however it is spelt
+    assert RunConfig("h36m", "walking", 25, train_rates=[2]).key("d") == "85688c39b6af0cee"
+    assert (RunConfig("cmu", "all", 25, train_rates=(3, 2, 1)).key("d")
+            == RunConfig("cmu", "all", 25, train_rates=(1, 2, 3)).key("d"))
 
 
 def test_speed_augmentation_adds_each_file_at_the_other_rates(synthetic_root):

@@ -72,7 +72,7 @@ def load_sequence(spec: DatasetSpec, root: str | Path, group: str, action: str,
     data, path = _read(spec, spec.locate(root), (group, action, index))
     if data is None:
         raise DataError(f"{path}: file not found")
-    return data[::2]
+    return data[::STANDARD_RATE]
 
 
 def _read(spec: DatasetSpec, folder: Path, seq: SeqId) -> tuple[np.ndarray | None, Path]:
@@ -127,16 +127,16 @@ def load(
     val: dict[SeqId, np.ndarray] = {}
     resampled: dict[tuple[SeqId, int], np.ndarray] = {}
     for action in stats_actions:
-        held = False
+        held_one = False
         for seq in spec.train_ids(action):
             data, path = _read(spec, folder, seq)
             if data is None:
                 missing.append(path)
                 continue
-            if holdout and not held:
-                held = True
+            if holdout and not held_one:
+                held_one = True
                 if action in actions:
-                    val[seq] = data[::2]
+                    val[seq] = data[::STANDARD_RATE]
                 continue
             full_rate.append(data)
             if action in actions:
@@ -144,9 +144,9 @@ def load(
                 for rate in sorted(set(train_rates) - {STANDARD_RATE}):
                     resampled[(seq, rate)] = data[::rate]
     if not train:
-        held = f" besides the held-out {', '.join(map(str, val))}" if val else ""
+        besides = f" besides the held-out {', '.join(map(str, val))}" if val else ""
         raise DataError(
-            f"{folder}: no training file found for {', '.join(actions)}{held} "
+            f"{folder}: no training file found for {', '.join(actions)}{besides} "
             f"(looked for e.g. {missing[0] if missing else '?'})"
         )
 
@@ -162,7 +162,7 @@ def load(
                     )
                 missing.append(path)
                 continue
-            test[seq] = data[::2]
+            test[seq] = data[::STANDARD_RATE]
 
     mean, std, used = normalization_stats(np.concatenate(full_rate, axis=0))
     if tuple(used) != spec.used_dims:
