@@ -19,7 +19,7 @@ from tqdm import tqdm
 from .checkpoints import LOG_EVERY, atomic_save, checkpoint_path, write_config, write_log
 from .data.specs import get_spec
 from .models.crnn import CRNN
-from .protocol import SOURCE_LEN, TrainSampler
+from .protocol import TrainSampler
 from .runs import POOLED, RunConfig, cache_root, load_for_run, run_dir, run_seed, snapshot_path
 
 
@@ -37,7 +37,7 @@ def predictor(model: nn.Module, device: str = "cpu"):
     model.eval()
 
     def predict(observed: np.ndarray, t_out: int) -> np.ndarray:
-        seed = torch.as_tensor(observed[:, SOURCE_LEN - 1], dtype=torch.float32, device=device)
+        seed = torch.as_tensor(observed[:, -1], dtype=torch.float32, device=device)
         with torch.no_grad():
             return model.rollout(seed, t_out).double().cpu().numpy()
     return predict
@@ -56,10 +56,9 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
                          f"(models/{run.family}.py); RunConfig.train sets only batch_size here")
     cache = cache or cache_root()
     data = load_for_run(run, root)
-    # (the official C-RNN draws 10 + T frame windows; ours are the shared 50 + T ones, so its
-    # seed frames start later in each file: issue 7 makes the window length the family's)
+    # windows as long as the family's official code drew them (the C-RNN: 10 + T frames)
     sampler = TrainSampler(data, None if run.action == POOLED else run.action, run.t_out,
-                           seed=run_seed(run, data_id, 0))
+                           seed=run_seed(run, data_id, 0), source_len=run.model.observed)
     # streams: 0 the sampler, 1 dropout (SkelNet: its input noise), 2 the initial weights
     model = build(run, torch.Generator().manual_seed(run_seed(run, data_id, 2))).to(device)
     dropout = torch.Generator(device=device).manual_seed(run_seed(run, data_id, 1))
@@ -82,7 +81,7 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
                desc=run.label(), mininterval=2)
     for it in bar:
         batch = torch.as_tensor(sampler.batch(run.train.batch_size), dtype=torch.float32, device=device)
-        loss = model.loss(batch, dropout)
+        loss = model.loss(batch, run.t_out, dropout)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         nn.utils.clip_grad_norm_(model.parameters(), model.config.clip)

@@ -135,19 +135,22 @@ def window_frames(data: MotionData, windows: Windows) -> np.ndarray:
 
 class TrainSampler:
     """Training batches as in the reference code: sequences uniform with replacement,
-    start uniform in [low, n - (50 + t_out)), from a seeded numpy RandomState.
+    start uniform in [low, n - (source_len + t_out)), from a seeded numpy RandomState.
+    ``source_len``: observed frames per window, 50 (SkelNet) unless a family's code drew
+    fewer (the C-RNN's 10).
 
     Sequences at other row rates (``data.resampled``, speed augmentation) join the pool as
     sequences of their own; those too short for one window are left out (``skipped``).
     """
 
-    def __init__(self, data: MotionData, action: str | None, t_out: int, seed: int):
+    def __init__(self, data: MotionData, action: str | None, t_out: int, seed: int,
+                 source_len: int = SOURCE_LEN):
         self.ids = data.train_ids(action)
         if not self.ids:
             raise DataError(f"no training sequences for {action!r}")
         self.low = data.spec.train_start_low
-        self.t_out = t_out
-        length = SOURCE_LEN + t_out
+        self.t_out, self.source_len = t_out, source_len
+        length = source_len + t_out
         extra = {k: v for k, v in data.resampled.items() if action is None or k[0][1] == action}
         self.skipped = [k for k, v in extra.items() if len(v) - length <= self.low]
         self.seqs = [data.normalize(data.train[k]) for k in self.ids] + [
@@ -155,8 +158,8 @@ class TrainSampler:
         self.rng = np.random.RandomState(seed)
 
     def batch(self, size: int) -> np.ndarray:
-        """(size, 50 + t_out, dim) normalized windows."""
-        length = SOURCE_LEN + self.t_out
+        """(size, source_len + t_out, dim) normalized windows."""
+        length = self.source_len + self.t_out
         keys = self.rng.randint(0, len(self.seqs), size)
         out = []
         for k in keys:

@@ -6,7 +6,6 @@ import pytest
 import torch
 
 from skelrepro.models.crnn import CRNN, VARIANTS, CRNNConfig, parameter_count, tf_gru_cell
-from skelrepro.protocol import SOURCE_LEN
 
 SMALL = CRNNConfig(hidden=16, projection=12, fc=8)
 
@@ -63,14 +62,14 @@ def test_teacher_forcing_feeds_the_ground_truth_and_free_running_its_own_output(
 
 def test_converging_loss_weights_the_two_passes():
     model = CRNN(SMALL, 4, torch.Generator().manual_seed(2)).double().eval()
-    window = torch.randn(3, SOURCE_LEN + 5, 4, dtype=torch.float64)
-    seed, target = window[:, SOURCE_LEN - 1], window[:, SOURCE_LEN:]
-    forced = torch.mean((model.rollout(seed, 5, window[:, SOURCE_LEN - 1 : -1]) - target) ** 2)
+    window = torch.randn(3, 10 + 5, 4, dtype=torch.float64)  # 10 observed frames, 5 targets
+    seed, target = window[:, 9], window[:, 10:]
+    forced = torch.mean((model.rollout(seed, 5, window[:, 9:14]) - target) ** 2)
     free = torch.mean((model.rollout(seed, 5) - target) ** 2)
     l2 = 0.5 * sum((p ** 2).sum() for p in (model.w_1, model.b_1, model.w_2, model.b_2))
     for alpha, beta in ((1.0, 0.1), (0.0, 1.0), (1.0, 0.2)):
         model.config = CRNNConfig(hidden=16, projection=12, fc=8, alpha=alpha, beta=beta)
-        assert model.loss(window).item() == pytest.approx((alpha * forced + beta * free + 0.01 * l2).item(), rel=1e-12)
+        assert model.loss(window, 5).item() == pytest.approx((alpha * forced + beta * free + 0.01 * l2).item(), rel=1e-12)
     assert VARIANTS["crnn_sampling_loss"].alpha == 0.0 and VARIANTS["crnn_sampling_loss"].beta == 1.0
 
 

@@ -99,3 +99,11 @@ def test_resampled_sequences_too_short_for_a_window_are_left_out(synthetic_root)
     sampler = TrainSampler(aug, "walking", 25, seed=0)
     assert sampler.skipped == list(aug.resampled)  # 1/40 of a file is shorter than 75 frames
     assert sampler.batch(4).shape == (4, SOURCE_LEN + 25, aug.dim)
+
+
+def test_sampler_draws_windows_of_the_familys_length(synthetic_root):
+    data = load(H36M, synthetic_root, "walking")
+    short = TrainSampler(data, "walking", 10, seed=0, source_len=10)
+    assert short.batch(3).shape == (3, 20, data.dim)
+    long = TrainSampler(data, "walking", 10, seed=0)
+    assert long.batch(3).shape == (3, SOURCE_LEN + 10, data.dim)

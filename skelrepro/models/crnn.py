@@ -27,8 +27,6 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from ..protocol import SOURCE_LEN
-
 LRELU_SLOPE = 0.2
 
 
@@ -37,6 +35,7 @@ class CRNNConfig:
     """One C-RNN configuration. Defaults: the paper where it states a value, else the
     official code (PROTOCOL §6, §9)."""
 
+    observed: int = 10  # frames before the targets in a training window (only the last is fed)
     hidden: int = 1024
     projection: int = 1024
     fc: int = 512
@@ -107,7 +106,7 @@ class CRNN(nn.Module):
                 generator: torch.Generator | None = None) -> torch.Tensor:
         """(B, dim) seed -> (B, t_out, dim). Free-running (each output fed back) when
         ``inputs`` is None; teacher-forced otherwise: input t is ``inputs[:, t]`` (the ground
-        truth, frames 49 .. 48 + t_out of a window, whose frame 49 is the seed)."""
+        truth from the seed on: the frame before each target)."""
         h = seed.new_zeros(seed.shape[0], self.config.hidden)
         x, outs = seed, []
         for t in range(t_out):
@@ -120,15 +119,16 @@ class CRNN(nn.Module):
     def l2_term(self) -> torch.Tensor:
         return 0.5 * sum((p ** 2).sum() for p in (self.w_1, self.b_1, self.w_2, self.b_2))
 
-    def loss(self, window: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        """The converging loss on a batch of normalized windows (B, 50 + T, dim). The two
-        passes draw independent dropout masks."""
+    def loss(self, window: torch.Tensor, t_out: int,
+             generator: torch.Generator | None = None) -> torch.Tensor:
+        """The converging loss on a batch of normalized windows (B, S + t_out, dim) whose
+        last ``t_out`` frames are the targets and frame S - 1 the seed. The two passes draw
+        independent dropout masks."""
         c = self.config
-        t_out = window.shape[1] - SOURCE_LEN
-        seed, target = window[:, SOURCE_LEN - 1], window[:, SOURCE_LEN:]
+        seed, target = window[:, -t_out - 1], window[:, -t_out:]
         loss = c.l2 * self.l2_term()
         if c.alpha:
-            forced = self.rollout(seed, t_out, window[:, SOURCE_LEN - 1 : -1], generator)
+            forced = self.rollout(seed, t_out, window[:, -t_out - 1 : -1], generator)
             loss = loss + c.alpha * F.mse_loss(forced, target)
         if c.beta:
             loss = loss + c.beta * F.mse_loss(self.rollout(seed, t_out, generator=generator), target)
