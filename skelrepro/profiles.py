@@ -42,16 +42,18 @@ PROFILES = {
     "smoke": Profile("smoke", True, 60, (0,), ("srnn8", "win256"),
                      study_iterations=20, study_snapshots=(10,), second_reading_iterations=10,
                      budget_check=(40,), gap_iterations=20, gap_snapshots=(10,)),
-    # studies: 1,000 iterations per run, both readings of Table 4. On a 2-core AVX-512
-    # machine without AMX one SkelNet model-iteration costs ~40-47 ms with two jobs, so the
-    # ~200 study runs take ~75 min at 1k. The full and w/o-branches rows go on to 4k (about
-    # 20 min more): notebook 05 shows how far the 1k table is from 4k and whether the gap
-    # between the two rows holds. (The previous trainer's full-model snapshots put the H3.6M
-    # long-term average at 1.197 / 1.181 / 1.187 after 5k / 10k / 15k.)
+    # studies: 2,000 iterations per run (1/15 of the paper's), both readings of Table 4, a
+    # budget set by compute: on a 2-core AVX-512 machine without AMX one SkelNet
+    # model-iteration costs ~40-47 ms with two jobs, so each 1k of the ~200 study runs takes
+    # 65-95 min. The full and w/o-branches rows go on to 3k and 4k: notebook 05 measures how
+    # far the 2k table is from 4k and whether the gap between the two rows holds (on H3.6M
+    # it does; on CMU it shrinks). The full model is far from converged at 4k:
+    # the previous trainer's snapshots put the H3.6M long-term average at 1.197 / 1.181 /
+    # 1.187 after 5k / 10k / 15k (srnn8).
     "cpu": Profile("cpu", False, 15_000, (0,), ("srnn8", "win256"),
                    snapshots=(1_000, 2_000, 3_000, 4_000, 5_000, 10_000, 15_000),
-                   study_iterations=1_000, second_reading_iterations=1_000,
-                   budget_check=(2_000, 3_000, 4_000),
+                   study_iterations=2_000, study_snapshots=(1_000,),
+                   second_reading_iterations=2_000, budget_check=(3_000, 4_000),
                    gap_iterations=PAPER_ITERATIONS, gap_snapshots=GAP_SNAPSHOTS),
     "paper": Profile("paper", False, PAPER_ITERATIONS, (0,), ("srnn8", "win256"),
                      snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
