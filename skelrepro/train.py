@@ -31,7 +31,6 @@ from .protocol import SOURCE_LEN, TrainSampler
 from .runs import POOLED, RunConfig, cache_root, load_for_run, run_dir, run_seed, snapshot_path
 
 
-
 def set_threads(n: int = 1) -> None:
     """One torch thread by default: two collapse on a busy 2-core machine (TOOLING §5.3)."""
     torch.set_num_threads(n)
