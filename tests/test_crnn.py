@@ -74,6 +74,7 @@ def test_converging_loss_weights_the_two_passes():
 
 
 def test_dropout_only_in_training_and_keeps_half():
+    torch.manual_seed(0)
     model = CRNN(SMALL, 4, torch.Generator().manual_seed(3))
     x = torch.randn(1, 4).expand(20000, 4)
     h = torch.randn(1, SMALL.hidden).expand(20000, SMALL.hidden)

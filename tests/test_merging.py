@@ -1,6 +1,8 @@
 """The Merging network: size, initialisation, residual merge, and the two flattenings."""
 from __future__ import annotations
 
+import dataclasses
+
 import torch
 
 from skelrepro.models.merging import VARIANTS, Merging, MergingConfig, parameter_count
@@ -20,6 +22,7 @@ def test_official_size_and_initialisation():
 
 @torch.no_grad()
 def test_output_is_the_weighted_merge_plus_the_mlp():
+    torch.manual_seed(0)
     model = Merging(MergingConfig(), 3, 4, torch.Generator().manual_seed(1)).double()
     p_s, p_t = torch.randn(5, 3, 4, dtype=torch.float64), torch.randn(5, 3, 4, dtype=torch.float64)
     m = 0.5 * p_s + 0.5 * p_t
@@ -35,11 +38,15 @@ def test_output_is_the_weighted_merge_plus_the_mlp():
 
 @torch.no_grad()
 def test_per_sample_flattening_keeps_samples_apart_and_the_official_one_mixes_them():
-    p_s, p_t = torch.randn(4, 3, 2), torch.randn(4, 3, 2)
+    g = torch.Generator().manual_seed(3)
+    p_s, p_t = (torch.randn(4, 3, 2, generator=g, dtype=torch.float64) for _ in range(2))
     changed = p_s.clone()
     changed[0] += 1.0
     for name, mixes in (("merging", False), ("merging_official_flatten", True)):
-        model = Merging(VARIANTS[name], 3, 2, torch.Generator().manual_seed(2))
+        # large weights, in float64: the official U(-0.01, 0.01) MLP's response to one
+        # sample would round away against the merge it is added to
+        config = dataclasses.replace(VARIANTS[name], init=0.5)
+        model = Merging(config, 3, 2, torch.Generator().manual_seed(2)).double()
         a, b = model(p_s, p_t), model(changed, p_t)
         assert not torch.equal(a[0], b[0])
         assert (not torch.equal(a[1:], b[1:])) == mixes, name
