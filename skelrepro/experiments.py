@@ -238,16 +238,16 @@ def export_predictions(evals: dict, out_dir: str | Path, table: str) -> list[Pat
     return paths
 
 
-def rescore(path: str | Path, columns: int | None = None, zero_velocity: bool = False) -> dict[str, float]:
+def rescore(path: str | Path, columns: int | None = None, hold_still: bool = False) -> dict[str, float]:
     """Score an exported predictions file with the library's metric (float64).
 
-    ``columns``: count only the first that many columns (a diagnostic). ``zero_velocity``:
+    ``columns``: count only the first that many columns (a diagnostic). ``hold_still``:
     score the last observed frame held still instead of the file's prediction.
     """
     z = np.load(path)
     spec = get_spec(str(z["dataset"]))
     target, observed = z["ground_truth"].astype(np.float64), z["observed"].astype(np.float64)
-    pred = (np.repeat(observed[:, -1:], target.shape[1], axis=1) if zero_velocity
+    pred = (np.repeat(observed[:, -1:], target.shape[1], axis=1) if hold_still
             else z["prediction"].astype(np.float64))
     dims = None if columns is None else np.arange(columns)
     return summarize(euler_errors(pred, target, spec.euler, observed=observed, dims=dims))
