@@ -1,6 +1,7 @@
-"""ms per model-iteration of SkelNet training, measured side by side in one run.
+"""ms per model-iteration of SkelNet or C-RNN training, measured side by side in one run.
 
     python benchmarks/train_speed.py [--t-out 25] [--seconds 5]
+    python benchmarks/train_speed.py --family crnn [--t-out 10]
 
 Compares (1 torch thread, batch 16, code widths 128-256-128, long-term rollout):
   naive      a textbook port (five nn.Sequential branches, autograd, torch.optim.SGD),
@@ -8,6 +9,10 @@ Compares (1 torch thread, batch 16, code widths 128-256-128, long-term rollout):
   autograd   the stacked model through autograd (the previous trainer's step), K = 15;
   K=1        the library's hand-written step with one model;
   K=15       the library's hand-written step with fifteen models at once.
+C-RNN (1 thread, batch 16, hidden 1024, H3.6M dims, the converging loss, Adam, clip 5):
+  naive      the two passes one after the other through autograd (the model's reference
+             path, ``loss(lockstep=False)``);
+  lockstep   the library's step: both passes as one batch, hand-written backward.
 The machine is noisy: the cases are interleaved round-robin and the median is reported.
 """
 from __future__ import annotations
@@ -19,6 +24,8 @@ import time
 import torch
 from torch import nn
 
+from skelrepro.models.crnn import CRNN
+from skelrepro.models.crnn import VARIANTS as CRNN_VARIANTS
 from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
 from skelrepro.data.parts import get_partition
 from skelrepro.runs import TrainConfig
@@ -54,25 +61,49 @@ def naive_iteration(model, opt, x, target):
     opt.step()
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--t-out", type=int, default=25)
-    parser.add_argument("--seconds", type=float, default=5.0, help="per case and round")
-    parser.add_argument("--rounds", type=int, default=3)
-    args = parser.parse_args()
-    set_threads(1)
-    t, b, tc = args.t_out, 16, TrainConfig()
+def crnn_iteration(model, opt, window, t_out, lockstep):
+    loss = model.loss(window, t_out, lockstep=lockstep)
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    nn.utils.clip_grad_norm_(model.parameters(), model.config.clip)
+    opt.step()
+
+
+def skelnet_cases(t: int, b: int) -> dict:
+    tc = TrainConfig()
     naive = NaiveSkelNet()
     opt = torch.optim.SGD(naive.parameters(), lr=0.01)
     stacked = {k: StackedSkelNet(VARIANTS["skelnet"], "h36m", k,
                                  [torch.Generator().manual_seed(i) for i in range(k)]) for k in (1, 15)}
     auto = StackedSkelNet(VARIANTS["skelnet"], "h36m", 15, [torch.Generator().manual_seed(i) for i in range(15)])
-    cases = {
+    return {
         "naive": (1, lambda: naive_iteration(naive, opt, torch.randn(b, 54), torch.randn(b, t, 54))),
         "autograd": (15, lambda: _autograd_step(auto, torch.randn(15, b, 50, 54), torch.randn(15, b, t, 54), tc)),
         "K=1": (1, lambda: _step(stacked[1], torch.randn(1, b, 50, 54), torch.randn(1, b, t, 54), tc)),
         "K=15": (15, lambda: _step(stacked[15], torch.randn(15, b, 50, 54), torch.randn(15, b, t, 54), tc)),
     }
+
+
+def crnn_cases(t: int, b: int) -> dict:
+    cases = {}
+    for name, lockstep in (("naive", False), ("lockstep", True)):
+        model = CRNN(CRNN_VARIANTS["crnn"], 54, torch.Generator().manual_seed(0)).train()
+        opt, _ = model.configure_optimizer()
+        cases[name] = (1, lambda m=model, o=opt, ls=lockstep:
+                       crnn_iteration(m, o, torch.randn(b, 10 + t, 54), t, ls))
+    return cases
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--t-out", type=int, default=25)
+    parser.add_argument("--seconds", type=float, default=5.0, help="per case and round")
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--family", choices=("skelnet", "crnn"), default="skelnet")
+    args = parser.parse_args()
+    set_threads(1)
+    t, b = args.t_out, 16
+    cases = (skelnet_cases if args.family == "skelnet" else crnn_cases)(t, b)
     samples = {name: [] for name in cases}
     for _ in range(args.rounds):
         for name, (k, fn) in cases.items():
@@ -83,10 +114,13 @@ def main() -> None:
                 n += 1
             samples[name].append((time.perf_counter() - start) / n * 1000 / k)
     med = {name: statistics.median(v) for name, v in samples.items()}
-    print(f"T_out={t}, batch {b}, 1 thread, median of {args.rounds} interleaved rounds")
+    print(f"{args.family}, T_out={t}, batch {b}, 1 thread, median of {args.rounds} interleaved rounds")
     for name, ms in med.items():
         print(f"  {name:>8}: {ms:7.2f} ms per model-iteration   (rounds: "
               + ", ".join(f"{s:.1f}" for s in samples[name]) + ")")
+    if args.family == "crnn":
+        print(f"  speed-up naive / lockstep: {med['naive'] / med['lockstep']:.2f}x")
+        return
     print(f"  speed-up naive / K=15: {med['naive'] / med['K=15']:.2f}x;  autograd / K=15: "
           f"{med['autograd'] / med['K=15']:.2f}x;  K=1 / K=15: {med['K=1'] / med['K=15']:.2f}x")
 

@@ -33,10 +33,12 @@ class Profile:
     gap_snapshots: tuple[int, ...] = ()
 
 
-# The CMU gap is read at the paper's budget in every real profile: whether the error still
-# falls by 30k is one of its questions (16 runs on our copy: 6 pooled, 2 x 5 per action;
-# ~3 h on 2 cores without AMX, estimated at 45 ms per model-iteration)
+# The CMU gap (notebook 07, 16 runs on our copy: 6 pooled, 2 x 5 per action). The paper
+# profile reads it at 30k, where whether the error still falls is one of its questions; the
+# cpu profile at 10k (16 x 10k model-iterations: ~1 h on 2 cores without AMX at ~45 ms per
+# model-iteration), snapshots of the same runs that the paper profile continues.
 GAP_SNAPSHOTS = (1_000, 2_000, 5_000, 10_000, 15_000, 20_000, 25_000)
+CPU_GAP_ITERATIONS = 10_000
 
 PROFILES = {
     "smoke": Profile("smoke", True, 60, (0,), ("srnn8", "win256"),
@@ -54,7 +56,8 @@ PROFILES = {
                    snapshots=(1_000, 2_000, 3_000, 4_000, 5_000, 10_000, 15_000),
                    study_iterations=2_000, study_snapshots=(1_000,),
                    second_reading_iterations=2_000, budget_check=(3_000, 4_000),
-                   gap_iterations=PAPER_ITERATIONS, gap_snapshots=GAP_SNAPSHOTS),
+                   gap_iterations=CPU_GAP_ITERATIONS,
+                   gap_snapshots=tuple(s for s in GAP_SNAPSHOTS if s < CPU_GAP_ITERATIONS)),
     "paper": Profile("paper", False, PAPER_ITERATIONS, (0,), ("srnn8", "win256"),
                      snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
                      study_iterations=PAPER_ITERATIONS,

@@ -73,21 +73,39 @@ def test_converging_loss_weights_the_two_passes():
     assert VARIANTS["crnn_sampling_loss"].alpha == 0.0 and VARIANTS["crnn_sampling_loss"].beta == 1.0
 
 
-def test_dropout_only_in_training_and_keeps_half():
-    torch.manual_seed(0)
+def test_dropout_masks_only_in_training_keep_half_and_are_unbiased():
     model = CRNN(SMALL, 4, torch.Generator().manual_seed(3))
-    x = torch.randn(1, 4).expand(20000, 4)
-    h = torch.randn(1, SMALL.hidden).expand(20000, SMALL.hidden)
     model.eval()
-    a, _ = model.step(x, h)
-    b, _ = model.step(x, h)
-    assert torch.equal(a, b)
+    assert torch.equal(model.draw_keep(50, 6, None), torch.ones(6, 50, SMALL.fc))
     model.train()
     g = torch.Generator().manual_seed(4)
-    c, _ = model.step(x, h, g)
-    d, _ = model.step(x, h, g)
-    assert not torch.equal(c, d)
-    assert (c - model.b_2).mean(0).sub((a - model.b_2).mean(0)).abs().max() < 0.05  # inverted dropout: unbiased
+    keep = model.draw_keep(2000, 6, g)
+    assert set(keep.unique().tolist()) == {0.0, 2.0}  # keep probability 0.5, inverted
+    assert abs(keep.mean().item() - 1.0) < 0.02
+    assert not torch.equal(keep, model.draw_keep(2000, 6, g))
+
+
+@pytest.mark.parametrize("alpha, beta", [(1.0, 0.1), (0.0, 1.0), (1.0, 0.0)])
+def test_lockstep_backward_matches_autograd(alpha, beta):
+    """The hand-written two-pass rollout: same loss and same gradient of every weight as
+    two autograd rollouts with the same dropout masks (float64, training mode)."""
+    config = CRNNConfig(hidden=16, projection=12, fc=8, alpha=alpha, beta=beta)
+    model = CRNN(config, 5, torch.Generator().manual_seed(5)).double().train()
+    with torch.no_grad():  # non-trivial biases, so every bias gradient is exercised
+        for p in model.parameters():
+            p.add_(0.1 * torch.randn(p.shape, generator=torch.Generator().manual_seed(p.numel()), dtype=p.dtype))
+    window = torch.randn(3, 10 + 7, 5, generator=torch.Generator().manual_seed(6), dtype=torch.float64)
+    grads = []
+    for lockstep in (True, False):
+        model.zero_grad()
+        loss = model.loss(window, 7, torch.Generator().manual_seed(7), lockstep=lockstep)
+        loss.backward()
+        grads.append((loss.item(), {n: p.grad.clone() for n, p in model.named_parameters()}))
+    (fast_loss, fast), (ref_loss, ref) = grads
+    assert fast_loss == pytest.approx(ref_loss, rel=1e-12)
+    for name in ref:
+        assert ref[name].abs().max() > 0, name
+        torch.testing.assert_close(fast[name], ref[name], rtol=1e-10, atol=1e-12, msg=name)
 
 
 def test_optimizer_and_schedule():

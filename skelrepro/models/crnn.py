@@ -92,46 +92,69 @@ class CRNN(nn.Module):
         self.b_2 = nn.Parameter(torch.zeros(dim))
 
     def step(self, x: torch.Tensor, h: torch.Tensor,
-             generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-        """One frame: (pose x, state h) -> (next pose, next state). Dropout in training mode."""
+             keep: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """One frame: (pose x, state h) -> (next pose, next state); ``keep`` is a dropout
+        mask already divided by the keep probability (None: no dropout)."""
         h = tf_gru_cell(x, h, self.w_g, self.b_g, self.w_c, self.b_c)
         z = F.leaky_relu((h @ self.w_p + self.b_p) @ self.w_1 + self.b_1, LRELU_SLOPE)
-        if self.training and self.config.dropout:
-            keep = 1.0 - self.config.dropout
-            mask = torch.rand(z.shape, generator=generator, device=z.device) < keep
-            z = z * mask / keep
+        if keep is not None:
+            z = z * keep
         return x + z @ self.w_2 + self.b_2, h
 
     def rollout(self, seed: torch.Tensor, t_out: int, inputs: torch.Tensor | None = None,
-                generator: torch.Generator | None = None) -> torch.Tensor:
+                keep: torch.Tensor | None = None) -> torch.Tensor:
         """(B, dim) seed -> (B, t_out, dim). Free-running (each output fed back) when
         ``inputs`` is None; teacher-forced otherwise: input t is ``inputs[:, t]`` (the ground
-        truth from the seed on: the frame before each target)."""
+        truth from the seed on: the frame before each target). ``keep``: (t_out, B, fc)
+        dropout masks (:meth:`draw_keep`), None at test time."""
         h = seed.new_zeros(seed.shape[0], self.config.hidden)
         x, outs = seed, []
         for t in range(t_out):
             if inputs is not None:
                 x = inputs[:, t]
-            x, h = self.step(x, h, generator)
+            x, h = self.step(x, h, None if keep is None else keep[t])
             outs.append(x)
         return torch.stack(outs, dim=1)
+
+    def draw_keep(self, rows: int, t_out: int, generator: torch.Generator | None) -> torch.Tensor:
+        """Dropout masks for a rollout of ``rows`` rows, one bulk draw: (t_out, rows, fc),
+        kept units 1 / keep probability, dropped 0. Ones where dropout is off."""
+        shape, keep = (t_out, rows, self.config.fc), 1.0 - self.config.dropout
+        if not (self.training and self.config.dropout):
+            return self.w_1.new_ones(shape)
+        mask = torch.rand(shape, generator=generator, device=self.w_1.device) < keep
+        return mask.to(self.w_1.dtype) / keep
 
     def l2_term(self) -> torch.Tensor:
         return 0.5 * sum((p ** 2).sum() for p in (self.w_1, self.b_1, self.w_2, self.b_2))
 
-    def loss(self, window: torch.Tensor, t_out: int,
-             generator: torch.Generator | None = None) -> torch.Tensor:
+    def loss(self, window: torch.Tensor, t_out: int, generator: torch.Generator | None = None,
+             lockstep: bool = True) -> torch.Tensor:
         """The converging loss on a batch of normalized windows (B, S + t_out, dim) whose
-        last ``t_out`` frames are the targets and frame S - 1 the seed. The two passes draw
-        independent dropout masks."""
+        last ``t_out`` frames are the targets and frame S - 1 the seed. Rows of one draw of
+        dropout masks: the teacher-forced pass first, then the free-running one.
+        ``lockstep`` runs both passes as one batch with the hand-written backward
+        (crnn_backprop.py); False: two autograd rollouts, the reference it is tested against."""
+        from .crnn_backprop import LockstepRollout
         c = self.config
         seed, target = window[:, -t_out - 1], window[:, -t_out:]
+        forced_in = window[:, -t_out - 1 : -1] if c.alpha else window[:0, :t_out]
+        free_seed = seed if c.beta else seed[:0]
+        n = forced_in.shape[0]
+        keep = self.draw_keep(n + free_seed.shape[0], t_out, generator)
+        if lockstep:
+            out = LockstepRollout.apply(forced_in, free_seed, keep, self.w_g, self.b_g, self.w_c,
+                                        self.b_c, self.w_p, self.b_p, self.w_1, self.b_1,
+                                        self.w_2, self.b_2).transpose(0, 1)
+            forced, free = out[:n], out[n:]
+        else:
+            forced = self.rollout(seed, t_out, forced_in, keep[:, :n]) if c.alpha else None
+            free = self.rollout(free_seed, t_out, keep=keep[:, n:]) if c.beta else None
         loss = c.l2 * self.l2_term()
         if c.alpha:
-            forced = self.rollout(seed, t_out, window[:, -t_out - 1 : -1], generator)
             loss = loss + c.alpha * F.mse_loss(forced, target)
         if c.beta:
-            loss = loss + c.beta * F.mse_loss(self.rollout(seed, t_out, generator=generator), target)
+            loss = loss + c.beta * F.mse_loss(free, target)
         return loss
 
     def configure_optimizer(self) -> tuple[torch.optim.Optimizer, torch.optim.lr_scheduler.LRScheduler]:
@@ -140,7 +163,9 @@ class CRNN(nn.Module):
         the two differ only where v is ~1e-16.)"""
         c = self.config
         if c.optimizer == "adam":
-            opt = torch.optim.Adam(self.parameters(), lr=c.lr, betas=(0.9, 0.999), eps=1e-8)
+            # fused: one kernel over all 4.9M parameters (~3x faster than foreach here)
+            opt = torch.optim.Adam(self.parameters(), lr=c.lr, betas=(0.9, 0.999), eps=1e-8,
+                                   fused=True)
         elif c.optimizer == "sgd":
             opt = torch.optim.SGD(self.parameters(), lr=c.lr)
         else:
