@@ -1,5 +1,7 @@
-"""Training one run of a family whose model owns its loss and optimizer (C-RNN today; the
-Merging network, RRNN and CSS later). SkelNet keeps its stacked fast path (``train.py``).
+"""A run's model, whatever its family: built, trained, loaded from a snapshot, turned into a
+predictor. Families whose model owns its loss and optimizer (the C-RNN, the Merging network;
+RRNN and CSS later) train here; SkelNet keeps its stacked fast path (``train.py``) and is
+built, loaded and evaluated here like the others.
 
 The loop is the same for every family and reads top to bottom: draw a batch, the model's
 loss, backward, clip the global gradient norm, the model's optimizer and schedule step.
@@ -17,29 +19,66 @@ from torch import nn
 from tqdm import tqdm
 
 from .checkpoints import LOG_EVERY, atomic_save, checkpoint_path, write_config, write_log
+from .data.io import DataError
 from .data.specs import get_spec
 from .models.crnn import CRNN
+from .models.merging import Merging
+from .models.skelnet import StackedSkelNet
 from .protocol import TrainSampler
 from .runs import POOLED, RunConfig, cache_root, load_for_run, run_dir, run_seed, snapshot_path
 
 
-
-def build(run: RunConfig, generator: torch.Generator | None = None) -> nn.Module:
-    """The untrained model of ``run`` (its family's constructor, on the dataset's dims)."""
+def build(run: RunConfig, data_id: str = "", generator: torch.Generator | None = None,
+          device: str = "cpu", cache: Path | None = None) -> nn.Module:
+    """The untrained model of ``run`` on the dataset's dims (SkelNet: a stack of one). A
+    Merging network reads its upstream runs' snapshots (frozen), so it needs ``data_id``."""
     dim = len(get_spec(run.dataset).used_dims)
+    if run.family == "skelnet":
+        return StackedSkelNet(run.model, run.dataset, 1, [generator or torch.Generator().manual_seed(0)])
     if run.family == "crnn":
         return CRNN(run.model, dim, generator)
-    raise ValueError(f"{run.family!r} runs are not trained by the engine (SkelNet: train.py)")
+    if run.family == "merging":
+        families = tuple(u.run.family for u in run.upstream)
+        if families != run.model.inputs or any(u.run.t_out != run.t_out for u in run.upstream):
+            raise ValueError(f"{run.label()}: merges {', '.join(run.model.inputs)} models at "
+                             f"T={run.t_out}; its upstream runs are {', '.join(families) or 'none'}")
+        upstream = tuple(forecast(load_snapshot(u.run, data_id, u.iteration, device, cache))
+                         for u in run.upstream)
+        return Merging(run.model, run.t_out, dim, generator, upstream)
+    raise ValueError(f"unknown model family {run.family!r}")
+
+
+def load_snapshot(run: RunConfig, data_id: str, iteration: int, device: str = "cpu",
+                  cache: Path | None = None) -> nn.Module:
+    """``run``'s model at ``iteration`` (its snapshot must exist), in inference mode."""
+    path = snapshot_path(run, data_id, iteration, cache)
+    if not path.is_file():
+        raise DataError(f"{path}: no snapshot of {run.label()} at iteration {iteration}; "
+                        "train it first (python -m skelrepro train ...)")
+    model = build(run, data_id, device=device, cache=cache)
+    model.load_state_dict(torch.load(path, map_location=device)["state"])
+    return model.to(device).eval()
+
+
+def forecast(model: nn.Module):
+    """observed (B, S, D) -> predicted (B, T, D), normalized tensors, no gradient, no dropout."""
+    model.eval()
+
+    @torch.no_grad()
+    def f(observed: torch.Tensor, t_out: int) -> torch.Tensor:
+        if isinstance(model, StackedSkelNet):
+            return model.rollout(observed[None], t_out)[0]
+        return model.predict(observed, t_out)
+    return f
 
 
 def predictor(model: nn.Module, device: str = "cpu"):
-    """An evaluation.Predictor: free-running from the last observed frame, no dropout."""
-    model.eval()
+    """A trained model as an evaluation.Predictor (numpy in, numpy float64 out)."""
+    f = forecast(model)
 
     def predict(observed: np.ndarray, t_out: int) -> np.ndarray:
-        seed = torch.as_tensor(observed[:, -1], dtype=torch.float32, device=device)
-        with torch.no_grad():
-            return model.rollout(seed, t_out).double().cpu().numpy()
+        x = torch.as_tensor(observed, dtype=torch.float32, device=device)
+        return f(x, t_out).double().cpu().numpy()
     return predict
 
 
@@ -60,7 +99,8 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
     sampler = TrainSampler(data, None if run.action == POOLED else run.action, run.t_out,
                            seed=run_seed(run, data_id, 0), source_len=run.model.observed)
     # streams: 0 the sampler, 1 dropout (SkelNet: its input noise), 2 the initial weights
-    model = build(run, torch.Generator().manual_seed(run_seed(run, data_id, 2))).to(device)
+    model = build(run, data_id, torch.Generator().manual_seed(run_seed(run, data_id, 2)),
+                  device, cache).to(device)
     dropout = torch.Generator(device=device).manual_seed(run_seed(run, data_id, 1))
     optimizer, schedule = model.configure_optimizer()
     start, log = 0, []
@@ -103,10 +143,3 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
         if stop_after is not None and done >= stop_after:
             break
     bar.close()
-
-
-def load_snapshot(run: RunConfig, path: Path, device: str = "cpu") -> nn.Module:
-    """A snapshot of an engine-trained run, in inference mode."""
-    model = build(run)
-    model.load_state_dict(torch.load(path, map_location=device)["state"])
-    return model.to(device).eval()

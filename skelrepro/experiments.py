@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import torch
 
 from . import engine
 from .baselines import zero_velocity
@@ -22,11 +21,11 @@ from .data.manifest import data_id
 from .data.synthetic import is_synthetic
 from .evaluation import evaluate
 from .metrics import euler_errors, summarize
-from .models.skelnet import VARIANTS, StackedSkelNet, parameter_count
+from .models.skelnet import VARIANTS, parameter_count
 from .data.parts import get_partition
 from .plan import LONG, SHORT, TABLE2_ACTIONS  # noqa: F401  (notebook 02 reads ex.TABLE2_ACTIONS)
 from . import paper as paper_numbers
-from .runs import POOLED, RunConfig, run_dir, snapshot_path
+from .runs import POOLED, RunConfig, run_dir
 from .tables import attach_paper, summary_rows, with_aggregates
 
 
@@ -116,34 +115,9 @@ def cmu_per_action_actions(root: str | Path, avail: dict[str, list[str]]) -> tup
 TABLE2_METRICS = ("80ms", "160ms", "240ms", "320ms", "400ms")
 
 
-def load_model(run: RunConfig, data_id: str, iteration: int, device: str = "cpu",
-               cache: Path | None = None) -> StackedSkelNet | torch.nn.Module:
-    """The model of ``run`` at ``iteration`` (its snapshot must exist): a K = 1 stack for
-    SkelNet, the family's module otherwise."""
-    path = snapshot_path(run, data_id, iteration, cache)
-    if not path.is_file():
-        raise DataError(f"{path}: no snapshot of {run.label()} at iteration {iteration}; "
-                        "train it first (python -m skelrepro train ...)")
-    if run.family != "skelnet":
-        return engine.load_snapshot(run, path, device)
-    model = StackedSkelNet(run.model, run.dataset, 1, [torch.Generator().manual_seed(0)])
-    model.load_state_dict(torch.load(path, map_location=device)["state"])
-    return model.to(device).eval()
-
-
-def skelnet_predictor(model: StackedSkelNet, device: str = "cpu"):
-    """Wrap a K = 1 model as an evaluation.Predictor (inference mode, no dropout)."""
-    def predict(observed: np.ndarray, t_out: int) -> np.ndarray:
-        x = torch.as_tensor(observed, dtype=torch.float32, device=device)[None]
-        with torch.no_grad():
-            return model.rollout(x, t_out)[0].double().cpu().numpy()
-    return predict
-
-
 def run_predictor(run: RunConfig, data_id: str, iteration: int, device: str = "cpu"):
     """``run``'s snapshot at ``iteration`` as an evaluation.Predictor, whatever its family."""
-    model = load_model(run, data_id, iteration, device)
-    return skelnet_predictor(model, device) if run.family == "skelnet" else engine.predictor(model, device)
+    return engine.predictor(engine.load_snapshot(run, data_id, iteration, device), device)
 
 
 def run_actions(run: RunConfig, avail: dict[str, list[str]]) -> list[str]:

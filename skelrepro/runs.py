@@ -18,11 +18,11 @@ from pathlib import Path
 
 from .data.dataset import STANDARD_RATE, MotionData, load
 from .data.specs import get_spec
-from .models import crnn, skelnet
+from .models import crnn, merging, skelnet
 
 # A run's family says which model it trains and how (engine.py); each family names its
 # variants (configurations) in its own module
-FAMILIES = {"skelnet": skelnet.VARIANTS, "crnn": crnn.VARIANTS}
+FAMILIES = {"skelnet": skelnet.VARIANTS, "crnn": crnn.VARIANTS, "merging": merging.VARIANTS}
 
 POOLED = "all"  # action name of a model trained on every action of the dataset
 
@@ -48,7 +48,7 @@ CODE_VERSION = 2  # 2: bulk PCG64 dropout masks (hand-written step). Bump when a
 
 # Fields added after the cache was filled enter a run's key only when they differ from
 # their default, so every existing run keeps its key (and its checkpoints).
-KEYED_WHEN_SET = ("holdout", "train_rates", "family")
+KEYED_WHEN_SET = ("holdout", "train_rates", "family", "upstream")
 
 
 @dataclass(frozen=True)
@@ -64,13 +64,16 @@ class RunConfig:
     seed: int = 0
     train: TrainConfig = field(default_factory=TrainConfig)
     family: str = "skelnet"  # a key of FAMILIES
+    # the frozen models this run reads (the Merging network: SkelNet's and the C-RNN's
+    # snapshots); their configurations and iterations enter this run's key
+    upstream: tuple["Upstream", ...] = ()
 
     def __post_init__(self) -> None:
         # one spelling per set of rates, so equal runs share a key (and a hashable field)
         object.__setattr__(self, "train_rates", tuple(sorted(set(self.train_rates))))
 
     @property
-    def model(self) -> skelnet.SkelNetConfig | crnn.CRNNConfig:
+    def model(self) -> skelnet.SkelNetConfig | crnn.CRNNConfig | merging.MergingConfig:
         if self.family not in FAMILIES:
             raise ValueError(f"unknown model family {self.family!r}; known: {', '.join(FAMILIES)}")
         variants = FAMILIES[self.family]
@@ -86,6 +89,9 @@ class RunConfig:
         for name, default in defaults.items():
             if out[name] == default:
                 del out[name]
+        if self.upstream:
+            out["upstream"] = [{"run": u.run.describe(), "iteration": u.iteration}
+                               for u in self.upstream]
         return out
 
     def key(self, data_id: str) -> str:
@@ -98,8 +104,18 @@ class RunConfig:
         rates = f" rates {self.train_rates}" if self.train_rates != (STANDARD_RATE,) else ""
         train = "".join(f" {k} {v}" for k, v in self.train.changes().items())
         stats = " pooled stats" if self.stats == "pooled" and self.action != POOLED else ""
+        on = (" on " + " + ".join(f"{u.run.variant}@{u.iteration}" for u in self.upstream)
+              if self.upstream else "")
         return (f"{self.variant} {self.dataset}/{self.action} T={self.t_out} "
-                f"seed {self.seed}{noise}{rates}{train}{stats}{holdout}")
+                f"seed {self.seed}{noise}{rates}{train}{stats}{holdout}{on}")
+
+
+@dataclass(frozen=True)
+class Upstream:
+    """A frozen model another run reads: a run, and the snapshot of it that is read."""
+
+    run: RunConfig
+    iteration: int
 
 
 def cache_root() -> Path:

@@ -13,6 +13,9 @@ each run are written at the requested iterations. The step's gradients are hand-
 """
 from __future__ import annotations
 
+import os
+import threading
+import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from multiprocessing import get_context
@@ -212,6 +215,17 @@ def _makespan(groups: list[list[RunConfig]], jobs: int) -> int:
     return max(load)
 
 
+def watch_parent(parent: int, every: float = 2.0) -> None:
+    """Pool initializer: end this worker when its parent dies. A spawned worker would
+    otherwise outlive a killed ``train`` and go on training, unseen (saves are atomic, so
+    stopping it at any point leaves no half-written file)."""
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(every)
+        os._exit(1)
+    threading.Thread(target=watch, daemon=True).start()
+
+
 def _worker(args) -> None:
     set_threads(1)
     runs, root, data_id, iterations, snapshots, cache, device, progress = args
@@ -256,5 +270,6 @@ def train_runs(
         for t in tasks:
             _worker(t)
         return
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
+                             initializer=watch_parent, initargs=(os.getpid(),)) as pool:
         list(pool.map(_worker, tasks))

@@ -3,15 +3,23 @@ bit-exactly, and is evaluated through the same Predictor seam as SkelNet."""
 from __future__ import annotations
 
 import dataclasses
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
 
+import numpy as np
 import pytest
 import torch
 
 from skelrepro import experiments as ex
 from skelrepro.checkpoints import resume_iteration
+from skelrepro.data.io import DataError
 from skelrepro.data.manifest import data_id
 from skelrepro.engine import train_run
-from skelrepro.runs import RunConfig, TrainConfig, run_seed, snapshot_path
+from skelrepro.runs import RunConfig, TrainConfig, Upstream, run_seed, snapshot_path
 from skelrepro.train import train_runs
 
 CRNN_RUN = RunConfig("h36m", "walking", 10, family="crnn", variant="crnn")
@@ -64,3 +72,70 @@ def test_family_enters_the_key_and_variants_are_checked():
         train_run(dataclasses.replace(CRNN_RUN, noise_std=0.1), ".", "d", 1)
     with pytest.raises(ValueError, match="sets only batch_size"):  # SkelNet's SGD would be ignored
         train_run(dataclasses.replace(CRNN_RUN, train=TrainConfig(lr=0.5)), ".", "d", 1)
+
+
+def _merging_run(iteration: int, variant: str = "merging") -> RunConfig:
+    spatial = RunConfig("h36m", "walking", 10, variant="long_prior")
+    return RunConfig("h36m", "walking", 10, family="merging", variant=variant,
+                     upstream=(Upstream(spatial, iteration), Upstream(CRNN_RUN, iteration)))
+
+
+def test_merging_trains_on_its_frozen_upstream_snapshots(synthetic_root, tmp_path, monkeypatch):
+    monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
+    did = data_id(synthetic_root)
+    merging = _merging_run(3)
+    with pytest.raises(DataError, match="no snapshot of long_prior h36m/walking"):
+        train_run(merging, synthetic_root, did, 4, progress=False)
+    train_runs([u.run for u in merging.upstream], synthetic_root, did, 3, progress=False)
+    before = {k: v.clone() for k, v in ex.engine.load_snapshot(merging.upstream[1].run, did, 3).state_dict().items()}
+    train_run(merging, synthetic_root, did, 4, progress=False)
+    model = ex.engine.load_snapshot(merging, did, 4)
+    assert set(model.state_dict()) == {"weights", *(f"layers.{i}.{p}" for i in range(6) for p in ("weight", "bias"))}
+    assert not torch.equal(model.weights, torch.tensor([0.5, 0.5]))  # it trained
+    after = ex.engine.load_snapshot(merging.upstream[1].run, did, 3).state_dict()
+    assert all(torch.equal(before[k], after[k]) for k in before)  # the upstream stayed frozen
+    # the merged prediction is the network applied to the two upstream predictions
+    obs = torch.randn(2, 50, 54)
+    p_s, p_t = (ex.engine.forecast(ex.engine.load_snapshot(u.run, did, 3))(obs, 10) for u in merging.upstream)
+    with torch.no_grad():
+        np.testing.assert_allclose(ex.run_predictor(merging, did, 4)(obs.double().numpy(), 10),
+                                   model(p_s, p_t).double().numpy(), rtol=1e-6)
+
+
+def test_upstream_runs_and_their_iterations_enter_the_key():
+    assert _merging_run(3).key("d") != _merging_run(4).key("d")
+    other = dataclasses.replace(_merging_run(3), upstream=_merging_run(3).upstream[:1])
+    with pytest.raises(ValueError, match="merges skelnet, crnn models at T=10; its upstream runs are skelnet"):
+        ex.engine.build(other, "d")
+    assert "on long_prior@3 + crnn@3" in _merging_run(3).label()
+
+
+def test_pool_workers_end_when_their_parent_is_killed(tmp_path):
+    """A killed ``train`` leaves no worker training on: the pool's initializer watches."""
+    script = tmp_path / "parent.py"
+    script.write_text(textwrap.dedent("""
+        import os, sys, time
+        from concurrent.futures import ProcessPoolExecutor
+        from multiprocessing import get_context
+        from skelrepro.train import watch_parent
+        if __name__ == "__main__":
+            pool = ProcessPoolExecutor(1, mp_context=get_context("spawn"),
+                                       initializer=watch_parent, initargs=(os.getpid(), 0.1))
+            print(pool.submit(os.getpid).result(), flush=True)
+            pool.submit(time.sleep, 60)
+            time.sleep(60)
+    """))
+    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    worker = int(parent.stdout.readline())
+    os.kill(worker, 0)  # alive
+    parent.kill()
+    parent.wait()
+    deadline = time.time() + 10
+    while time.time() < deadline:
+        try:
+            os.kill(worker, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.1)
+    os.kill(worker, signal.SIGKILL)
+    pytest.fail(f"pool worker {worker} outlived its killed parent")

@@ -12,7 +12,7 @@ def test_official_size_and_initialisation():
     model = Merging(MergingConfig(), 10, 54, torch.Generator().manual_seed(0))
     assert parameter_count(MergingConfig(), 10, 54) == 359_774  # PROTOCOL §7
     assert sum(p.numel() for p in model.parameters()) == 359_774
-    assert model.w_s.item() == model.w_t.item() == 0.5
+    assert model.weights.tolist() == [0.5, 0.5]  # w_s, w_t
     weights = torch.cat([p.flatten() for p in model.layers.parameters()])
     assert weights.abs().max() <= 0.01 and weights.abs().max() > 0.009
     # long-term and CMU sizes follow from T * D

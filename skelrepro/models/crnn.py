@@ -116,6 +116,10 @@ class CRNN(nn.Module):
             outs.append(x)
         return torch.stack(outs, dim=1)
 
+    def predict(self, observed: torch.Tensor, t_out: int) -> torch.Tensor:
+        """Test-time prediction: free-running from the last observed frame."""
+        return self.rollout(observed[:, -1], t_out)
+
     def draw_keep(self, rows: int, t_out: int, generator: torch.Generator | None) -> torch.Tensor:
         """Dropout masks for a rollout of ``rows`` rows, one bulk draw: (t_out, rows, fc),
         kept units 1 / keep probability, dropped 0. Ones where dropout is off."""
