@@ -18,12 +18,12 @@ def main(argv: list[str] | None = None) -> int:
     synth = dsub.add_parser("synth", help="write the synthetic dataset (both layouts)")
     synth.add_argument("path")
     synth.add_argument("--seed", type=int, default=0)
-    train = sub.add_parser("train", help="train every SkelNet run a profile's tables need")
+    train = sub.add_parser("train", help="train every run a profile's tables need")
     train.add_argument("--profile", default="cpu")
     train.add_argument("--tables", nargs="*", default=list(TABLES), choices=TABLES,
                        help="skelnet: Tables 1a/1b/2 and Figure 2; table3, table3_budget: notebook "
-                            "05; table4, table4_variance: notebook 03; cmu_gap: notebook 07 "
-                            "(default: all)")
+                            "05; table4, table4_variance: notebook 03; cmu_gap: notebook 07; "
+                            "crnn_curve: notebook 04 (default: all)")
     train.add_argument("--data", required=True)
     train.add_argument("--jobs", type=int, default=2)
     train.add_argument("--device", default="cpu")

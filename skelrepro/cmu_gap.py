@@ -18,7 +18,9 @@ import pandas as pd
 from .baselines import zero_velocity
 from .context import Context
 from .evaluation import evaluate
-from .experiments import cmu_per_action_actions, eval_data, evaluate_runs
+from .nearest import grid_means
+from .experiments import (column_cut_table, cmu_per_action_actions, eval_data, evaluate_runs,
+                          nearest_table, zero_velocity_rows)
 from .paper import lookup
 from .plan import CMU_GAP, CMU_GAP_PER_ACTION, CMU_GAP_REFERENCE, LONG, cmu_gap_runs
 from .protocol import TRAINING, VALIDATION, split_windows
@@ -172,3 +174,60 @@ def diagnostic_summary(diag: pd.DataFrame) -> pd.DataFrame:
     return diag.groupby(["protocol", "label"], sort=False).agg(
         average=("value", "mean"), mean_abs_to_paper=("|ours - paper|", "mean"),
         iteration=("iteration", "first")).reset_index()
+
+
+NEAREST = "nearest neighbour (ours)"
+
+
+def nearest_reference(ctx: Context) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The model-free nearest-neighbour baseline (nearest.py) on every evaluable CMU action,
+    long-term, beside zero-velocity and the paper's SkelNet on the test windows (a baseline,
+    not a selection: its k and match were chosen on validation), and its validation grid
+    (MoF25 averaged over the actions with a held-out file; rows k, columns match)."""
+    table, grid = nearest_table(ctx.root, {"cmu": ctx.avail["cmu"]}, ctx.profile.protocols, (LONG,))
+    table = table[(table["metric"] == METRIC) & ~table["action"].isin(["average", "std"])]
+    rows = []
+    for _, r in table.iterrows():
+        zv = zero_velocity_rows("cmu", ctx.root, r["action"], r["protocol"], LONG, (METRIC,))[0]
+        paper = (lookup("table1a", "cmu", "SkelNet", r["action"], METRIC)
+                 if r["protocol"] == "srnn8" and not ctx.synthetic else np.nan)
+        rows.append({"protocol": r["protocol"], "action": r["action"], NEAREST: r["value"],
+                     ZV: zv["value"], "paper SkelNet": paper, "note": r["note"]})
+    out = pd.DataFrame(rows)
+    for protocol, grp in out.groupby("protocol", sort=False):
+        mean = grp[[NEAREST, ZV, "paper SkelNet"]].astype(float).mean()
+        avg = {"protocol": protocol, "action": "average", **mean.to_dict(),
+               "note": f"over {len(grp)} actions"}
+        out = pd.concat([out, pd.DataFrame([avg])], ignore_index=True)
+    return out, grid_means(grid).unstack("match")
+
+
+def nearest_against_skelnet(grid: pd.DataFrame, reference: pd.DataFrame, curve: pd.DataFrame) -> str:
+    """One paragraph: the nearest neighbour against the SkelNet configurations, on validation
+    (the same held-out windows) and on the test windows (srnn8, beside the paper)."""
+    k, match = grid.stack().idxmin()
+    val = _validation_averages(curve)
+    best = val.loc[val.value.idxmin()]
+    ref = val[val.label == CMU_GAP_REFERENCE].sort_values("iteration").iloc[-1]
+    srnn8 = reference[reference.protocol == "srnn8"]
+    test, n = srnn8[srnn8.action == "average"].iloc[0], int((srnn8.action != "average").sum())
+    return (f"Validation MoF25, averaged over the held-out files: nearest neighbour (k = {k}, "
+            f"match {match}) {grid.loc[k, match]:.3f} (optimistic: chosen among {grid.notna().sum().sum()} "
+            f"grid points on these windows); SkelNet {CMU_GAP_REFERENCE} at {int(ref.iteration):,} "
+            f"iterations {ref.value:.3f}; best SkelNet configuration and snapshot ({best.label}, "
+            f"{int(best.iteration):,}) {best.value:.3f}.\n"
+            f"Test (srnn8) average over {n} actions: nearest neighbour {test[NEAREST]:.3f}, "
+            f"zero-velocity {test[ZV]:.3f}, the paper's SkelNet {test['paper SkelNet']:.3f}.")
+
+
+def column_cut(ctx: Context) -> pd.DataFrame | None:
+    """Diagnostic: the exported CMU predictions of Tables 1a/1b (notebook 2) scored on every
+    column and on the official loader's first 96 only; None before notebook 2 has run."""
+    paths = sorted(p for t in ("table1a", "table1b")
+                   for p in (ctx.out_dir / "predictions" / t).glob("cmu_*.npz"))
+    if not paths:
+        return None
+    cut = column_cut_table(paths)
+    if ctx.synthetic:  # the paper's numbers are for the real files only
+        cut["paper SkelNet"] = np.nan
+    return cut

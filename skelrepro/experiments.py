@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import engine
+from . import engine, nearest
 from .baselines import zero_velocity
 from .data.check import evaluable_actions, trainable_actions
 from .data.dataset import load
@@ -23,6 +23,7 @@ from .evaluation import evaluate
 from .metrics import euler_errors, summarize
 from .models.skelnet import VARIANTS, parameter_count
 from .data.parts import get_partition
+from .protocol import SOURCE_LEN
 from .plan import LONG, SHORT, TABLE2_ACTIONS  # noqa: F401  (notebook 02 reads ex.TABLE2_ACTIONS)
 from . import paper as paper_numbers
 from .runs import POOLED, RunConfig, run_dir
@@ -91,6 +92,44 @@ def zero_velocity_rows(dataset: str, root: str | Path, action: str, protocol: st
     ev = evaluate(eval_data(dataset, root, action), action, protocol, t_out, zero_velocity)
     return summary_rows(dataset, protocol, "zero-velocity", action, ev.summary(), t_out,
                         len(ev.windows), metrics)
+
+
+NEAREST = "nearest neighbour (ours)"
+
+
+def nearest_table(root: str | Path, avail: dict[str, list[str]], protocols: tuple[str, ...],
+                  t_outs: tuple[int, ...] = (SHORT, LONG)) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The nearest-neighbour baseline (nearest.py) on every evaluable action, its (k, match)
+    chosen per dataset and horizon on the validation files (the table's MoF averaged over
+    the actions that have one). Returns the table and the validation grid behind it."""
+    rows, grids = [], []
+    for dataset, actions in avail.items():
+        for t_out in t_outs:
+            metrics = SHORT_METRICS if t_out == SHORT else LONG_METRICS
+            held = {a: d for a in actions
+                    if (d := eval_data(dataset, root, a, holdout=True)).val
+                    and any(len(v) > SOURCE_LEN + t_out + d.spec.train_start_low
+                            for k, v in d.val.items() if k[1] == a)}
+            if not held:
+                raise DataError(f"{get_spec(dataset).title}: no action has a validation file "
+                                f"long enough for T = {t_out}")
+            grid = nearest.validation_grid(held, t_out, metrics[-1])
+            choice = nearest.choose(grid)
+            grids.append(grid.assign(dataset=dataset, t_out=t_out))
+            note = (f"{choice.label()}, chosen on validation ({metrics[-1]} averaged over the "
+                    f"held-out training files of {len(held)} actions); no training")
+            for action in actions:
+                data = eval_data(dataset, root, action)
+                predict = nearest.nearest_neighbour(data, action, choice)
+                own = data.train_ids(action) == nearest.library_ids(data, action)
+                for protocol in protocols:
+                    ev = evaluate(data, action, protocol, t_out, predict)
+                    rows += summary_rows(dataset, protocol, NEAREST, action, ev.summary(), t_out,
+                                         len(ev.windows), metrics, note=note if own else
+                                         note + "; no training file of its own: matched "
+                                                "against every action's")
+    table = attach_paper(with_aggregates(rows), "zero_velocity", {}, real_data=not is_synthetic(root))
+    return table, pd.concat(grids, ignore_index=True)
 
 
 # ---------------------------------------------------------------- SkelNet tables

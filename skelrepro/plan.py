@@ -60,8 +60,13 @@ CMU_GAP_PER_ACTION = {"per action": "per_action", "per action, pooled statistics
 CMU_GAP_REFERENCE = "headline regime"
 
 
+# Notebook 04: the C-RNN whose validation curve sets the reduced C-RNN budgets (the
+# converging loss, short-term, the first H3.6M action of the paper's tables)
+CRNN_CURVE_RUN = RunConfig("h36m", "walking", SHORT, family="crnn", variant="crnn", holdout=True)
+
 # Every job name jobs() knows, in the order the notebooks use them
-TABLES = ("skelnet", "table3", "table3_budget", "table4", "table4_variance", "cmu_gap")
+TABLES = ("skelnet", "table3", "table3_budget", "table4", "table4_variance", "cmu_gap",
+          "crnn_curve")
 
 
 @dataclass(frozen=True)
@@ -207,6 +212,10 @@ def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
             runs = [r for rs in cmu_gap_runs(avail, seed[0], cmu_per_action).values() for r in rs]
             if runs:
                 out.append(Job(table, tuple(runs), profile.gap_iterations, profile.gap_snapshots))
+        elif table == "crnn_curve":
+            if "walking" in avail.get("h36m", []):
+                out.append(Job(table, (CRNN_CURVE_RUN,), profile.crnn_curve_iterations,
+                               profile.crnn_curve))
         elif table == "table4_variance":
             snaps = tuple(s for s in profile.study_snapshots if s < profile.second_reading_iterations)
             out.append(Job(table, tuple(robustness_runs(avail, seed, ("variance",))),

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .models import crnn
 from .runs import PAPER_ITERATIONS
 
 
@@ -31,6 +32,10 @@ class Profile:
     # training-window and validation curves are read at
     gap_iterations: int = 0
     gap_snapshots: tuple[int, ...] = ()
+    # notebook 04: one C-RNN trained to the official budget with validation held out, read
+    # at these snapshots: the convergence curve the reduced C-RNN budgets are chosen from
+    crnn_curve: tuple[int, ...] = ()
+    crnn_curve_iterations: int = crnn.ITERATIONS
 
 
 # The CMU gap (notebook 07, 16 runs on our copy: 6 pooled, 2 x 5 per action). The paper
@@ -39,11 +44,13 @@ class Profile:
 # model-iteration), snapshots of the same runs that the paper profile continues.
 GAP_SNAPSHOTS = (1_000, 2_000, 5_000, 10_000, 15_000, 20_000, 25_000)
 CPU_GAP_ITERATIONS = 10_000
+CRNN_CURVE = (250, 500, 1_000, 2_000, 3_000, 4_000, 5_000, 7_500, 10_000, 12_500)
 
 PROFILES = {
     "smoke": Profile("smoke", True, 60, (0,), ("srnn8", "win256"),
                      study_iterations=20, study_snapshots=(10,), second_reading_iterations=10,
-                     budget_check=(40,), gap_iterations=20, gap_snapshots=(10,)),
+                     budget_check=(40,), gap_iterations=20, gap_snapshots=(10,),
+                     crnn_curve=(5,), crnn_curve_iterations=10),
     # studies: 2,000 iterations per run (1/15 of the paper's), both readings of Table 4, a
     # budget set by compute: on a 2-core AVX-512 machine without AMX one SkelNet
     # model-iteration costs ~40-47 ms with two jobs, so each 1k of the ~200 study runs takes
@@ -57,13 +64,15 @@ PROFILES = {
                    study_iterations=2_000, study_snapshots=(1_000,),
                    second_reading_iterations=2_000, budget_check=(3_000, 4_000),
                    gap_iterations=CPU_GAP_ITERATIONS,
-                   gap_snapshots=tuple(s for s in GAP_SNAPSHOTS if s < CPU_GAP_ITERATIONS)),
+                   gap_snapshots=tuple(s for s in GAP_SNAPSHOTS if s < CPU_GAP_ITERATIONS),
+                   crnn_curve=CRNN_CURVE),
     "paper": Profile("paper", False, PAPER_ITERATIONS, (0,), ("srnn8", "win256"),
                      snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
                      study_iterations=PAPER_ITERATIONS,
                      study_snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
                      second_reading_iterations=PAPER_ITERATIONS,
-                     gap_iterations=PAPER_ITERATIONS, gap_snapshots=GAP_SNAPSHOTS),
+                     gap_iterations=PAPER_ITERATIONS, gap_snapshots=GAP_SNAPSHOTS,
+                     crnn_curve=CRNN_CURVE),
 }
 
 

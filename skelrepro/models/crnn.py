@@ -28,6 +28,7 @@ import torch.nn.functional as F
 from torch import nn
 
 LRELU_SLOPE = 0.2
+ITERATIONS = 15_000  # the official driver's budget (per action)
 
 
 @dataclass(frozen=True)
