@@ -32,10 +32,12 @@ def atomic_save(obj, path: Path) -> None:
 
 
 def write_log(log: list[dict], path: Path) -> None:
-    """log.csv: one row per logged iteration (the columns of the first row)."""
+    """log.csv: one row per logged iteration (every column any row has; blank where a row
+    lacks one, e.g. rows logged before a term was)."""
     tmp = path.with_suffix(".tmp")
+    fields = list(dict.fromkeys(k for row in log for k in row)) or ["iteration", "loss"]
     with open(tmp, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(log[0]) if log else ["iteration", "loss"])
+        writer = csv.DictWriter(f, fieldnames=fields)
         writer.writeheader()
         writer.writerows(log)
     os.replace(tmp, path)

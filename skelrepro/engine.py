@@ -129,7 +129,8 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
         schedule.step()
         done = it + 1
         if done % LOG_EVERY == 0 or it == 0:
-            log.append({"iteration": done, "loss": loss.item()})
+            terms = {k: v.item() for k, v in getattr(model, "terms", {}).items()}
+            log.append({"iteration": done, "loss": loss.item(), **terms})
             bar.set_postfix(loss=f"{loss.item():.4f}")
         if done in snapshots:
             atomic_save({"state": model.state_dict(), "iteration": done, "config": run.describe()},

@@ -11,6 +11,7 @@ import textwrap
 import time
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 
@@ -41,6 +42,9 @@ def test_a_killed_crnn_run_resumes_to_the_same_weights(synthetic_root, tmp_path)
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
     ck = torch.load(killed / "runs" / CRNN_RUN.key(did) / "checkpoint.pt", weights_only=False)
     assert ck["optimizer"]["state"] and ck["schedule"]["last_epoch"] == 6  # Adam's moments kept
+    log = pd.read_csv(whole / "runs" / CRNN_RUN.key(did) / "log.csv")
+    assert list(log.columns) == ["iteration", "loss", "mse_forced", "mse_free"]  # both terms logged
+    assert (log.loss > 0.1 * log.mse_free + log.mse_forced).all()  # plus the L2 term
     init = ex.engine.build(CRNN_RUN, torch.Generator().manual_seed(run_seed(CRNN_RUN, did, 2)))
     assert not torch.equal(a["w_g"], init.w_g)  # it trained
 

@@ -156,10 +156,13 @@ class CRNN(nn.Module):
             forced = self.rollout(seed, t_out, forced_in, keep[:, :n]) if c.alpha else None
             free = self.rollout(free_seed, t_out, keep=keep[:, n:]) if c.beta else None
         loss = c.l2 * self.l2_term()
+        self.terms = {}  # the unweighted MSEs, for the training log (engine.py)
         if c.alpha:
-            loss = loss + c.alpha * F.mse_loss(forced, target)
+            self.terms["mse_forced"] = F.mse_loss(forced, target)
+            loss = loss + c.alpha * self.terms["mse_forced"]
         if c.beta:
-            loss = loss + c.beta * F.mse_loss(free, target)
+            self.terms["mse_free"] = F.mse_loss(free, target)
+            loss = loss + c.beta * self.terms["mse_free"]
         return loss
 
     def configure_optimizer(self) -> tuple[torch.optim.Optimizer, torch.optim.lr_scheduler.LRScheduler]:
