@@ -1,4 +1,6 @@
-"""Speed of the Euler-angle metric: every evaluable action, 8 windows, 25 frames.
+"""Speed of the Euler-angle metric: every evaluable action, 8 windows, 25 frames; and of
+Rodrigues' formula, the library's entry-by-entry form against the matrix form it replaced
+(I + sin K + (1 - cos) K @ K), side by side on the same exp-maps.
 
     python benchmarks/metric_speed.py --data ../shared/data
 """
@@ -11,8 +13,32 @@ import numpy as np
 
 from skelrepro import experiments as ex
 from skelrepro.baselines import zero_velocity
-from skelrepro.metrics import euler_errors
+from skelrepro.metrics import FLOAT32_EPS, euler_errors, expmap_to_rotmat
 from skelrepro.protocol import SOURCE_LEN, test_windows, window_frames
+
+
+def matrix_form(r: np.ndarray) -> np.ndarray:
+    theta = np.linalg.norm(r, axis=-1, keepdims=True)
+    a = r / (theta + FLOAT32_EPS)
+    zero = np.zeros_like(a[..., 0])
+    k = np.stack([zero, -a[..., 2], a[..., 1], a[..., 2], zero, -a[..., 0], -a[..., 1], a[..., 0], zero],
+                 axis=-1).reshape(r.shape[:-1] + (3, 3))
+    theta = theta[..., None]
+    return np.eye(3) + np.sin(theta) * k + (1.0 - np.cos(theta)) * (k @ k)
+
+
+def rodrigues(repeat: int) -> None:
+    r = np.random.default_rng(0).normal(size=(256, 75, 33, 3))
+    samples = {"matrix form": [], "library": []}
+    for _ in range(repeat):
+        for name, fn in (("matrix form", matrix_form), ("library", expmap_to_rotmat)):
+            start = time.perf_counter()
+            fn(r)
+            samples[name].append(time.perf_counter() - start)
+    med = {k: np.median(v) * 1000 for k, v in samples.items()}
+    diff = np.abs(matrix_form(r) - expmap_to_rotmat(r)).max()
+    print(f"Rodrigues, 256 x 75 x 33 exp-maps: matrix form {med['matrix form']:.0f} ms, library "
+          f"{med['library']:.0f} ms ({med['matrix form'] / med['library']:.2f}x); max |difference| {diff:.1e}")
 
 
 def main() -> None:
@@ -35,6 +61,7 @@ def main() -> None:
         times.append(time.perf_counter() - start)
     print(f"{len(cases)} actions x 8 windows x 25 frames: median {np.median(times) * 1000:.1f} ms "
           f"for all of them ({np.median(times) * 1000 / len(cases):.2f} ms per action)")
+    rodrigues(max(3, args.repeat // 4))
 
 
 if __name__ == "__main__":

@@ -54,9 +54,11 @@ class Context:
         one budget train together, so the workers are better packed."""
         from .train import train_runs
         merged: dict = {}
-        for job in self.jobs_for(*tables):
-            merged.setdefault((job.iterations, job.snapshots), {}).update(dict.fromkeys(job.runs))
-        for (iterations, snapshots), runs in merged.items():
+        # runs that read other runs' snapshots (the Merging network) train after all others
+        for job in sorted(self.jobs_for(*tables), key=lambda j: any(r.upstream for r in j.runs)):
+            key = (any(r.upstream for r in job.runs), job.iterations, job.snapshots)
+            merged.setdefault(key, {}).update(dict.fromkeys(job.runs))
+        for (_, iterations, snapshots), runs in merged.items():
             train_runs(list(runs), self.root, self.data_id, iterations, snapshots,
                        device=self.device, jobs=self.jobs, progress=progress)
             print(f"{', '.join(tables)}: {len(runs)} runs at {iterations:,} iterations, "

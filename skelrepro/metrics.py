@@ -22,21 +22,30 @@ def horizon_frame(ms: int) -> int:
 
 
 def expmap_to_rotmat(r: np.ndarray, eps_mode: str = "add") -> np.ndarray:
-    """Rodrigues' formula: (..., 3) exp-maps -> (..., 3, 3) rotation matrices.
+    """Rodrigues' formula: (..., 3) exp-maps -> (..., 3, 3) rotation matrices,
+    R = I + sin(theta) K + (1 - cos(theta)) K^2 with K the cross-product matrix of the axis,
+    written out entry by entry (K^2 = a a^T - |a|^2 I): the same numbers as the matrix form
+    to the last bit or two, at half the cost (the metric is most of an evaluation's time).
 
     ``eps_mode`` "add" divides by theta + eps (Martinez); "max" by max(theta, eps) (CSS).
     """
-    theta = np.linalg.norm(r, axis=-1, keepdims=True)
+    theta = np.sqrt((r * r).sum(axis=-1))
     denom = theta + FLOAT32_EPS if eps_mode == "add" else np.maximum(theta, FLOAT32_EPS)
-    a = r / denom
-    zero = np.zeros_like(a[..., 0])
-    k = np.stack(
-        [zero, -a[..., 2], a[..., 1], a[..., 2], zero, -a[..., 0], -a[..., 1], a[..., 0], zero],
-        axis=-1,
-    ).reshape(r.shape[:-1] + (3, 3))
-    theta = theta[..., None]
-    eye = np.broadcast_to(np.eye(3), k.shape)
-    return eye + np.sin(theta) * k + (1.0 - np.cos(theta)) * (k @ k)
+    ax, ay, az = np.moveaxis(r, -1, 0) / denom
+    s, c = np.sin(theta), 1.0 - np.cos(theta)
+    xy, xz, yz = c * (ax * ay), c * (ax * az), c * (ay * az)
+    sx, sy, sz = s * ax, s * ay, s * az
+    out = np.empty(r.shape[:-1] + (3, 3))
+    out[..., 0, 0] = 1.0 - c * (ay * ay + az * az)
+    out[..., 0, 1] = xy - sz
+    out[..., 0, 2] = xz + sy
+    out[..., 1, 0] = xy + sz
+    out[..., 1, 1] = 1.0 - c * (ax * ax + az * az)
+    out[..., 1, 2] = yz - sx
+    out[..., 2, 0] = xz - sy
+    out[..., 2, 1] = yz + sx
+    out[..., 2, 2] = 1.0 - c * (ax * ax + ay * ay)
+    return out
 
 
 def rotmat_to_euler(rot: np.ndarray) -> np.ndarray:

@@ -15,6 +15,8 @@ SOURCES = {
     "zero_velocity": "Martinez et al. 2017, Table 1 (zero-velocity row)",
     "table3": "Guo & Choi 2019, Table 3 (long-term MoF averaged over all 15 / 8 actions)",
     "table4": "Guo & Choi 2019, Table 4 (long-term MoF averaged over all actions, noisy train and test)",
+    "table5": "Guo & Choi 2019, Table 5 (short-term MoF, components trained independently)",
+    "table6": "Guo & Choi 2019, Table 6 (short-term MoF averaged over all actions, Skel-TNet ablation)",
 }
 
 # method: per-action values in column order, then "average", "std"
@@ -72,6 +74,23 @@ _T4 = {
     "CSS": {"h36m": (1.26, 1.50, 1.82), "cmu": (1.03, 1.21, 1.50)},
     "SkelNet": {"h36m": (1.24, 1.50, 1.80), "cmu": (0.93, 1.15, 1.41)},
 }
+# Table 5: method -> {dataset: {action: value}}. The extraction detached the H3.6M "Walk"
+# column (placed by SkelNet's Table 1b walking value) and labels a CMU column "Run" whose
+# SkelNet value (0.49) matches no Table 1b entry: we read it as running, with that doubt
+_T5 = {
+    "SkelNet": {"h36m": {"walking": 0.49, "eating": 0.46, "discussion": 0.70, "average": 0.76},
+                "cmu": {"running": 0.49, "basketball_signal": 0.38, "soccer": 0.48, "average": 0.60}},
+    "C-RNN": {"h36m": {"walking": 0.55, "eating": 0.41, "discussion": 0.70, "average": 0.76},
+              "cmu": {"running": 0.59, "basketball_signal": 0.27, "soccer": 0.52, "average": 0.59}},
+    "C-RNN (sampling-based loss)": {
+        "h36m": {"walking": 0.56, "eating": 0.45, "discussion": 0.85, "average": 0.79},
+        "cmu": {"running": 0.59, "basketball_signal": 0.33, "soccer": 0.64, "average": 0.63}},
+}
+# Table 6: row -> (H3.6M, CMU) averages
+_T6 = {
+    "Skel-TNet": (0.73, 0.55), "w/o T": (0.78, 0.60), "w/o S": (0.79, 0.59), "w/o M": (0.80, 0.62),
+    "trained jointly (1)": (0.82, 0.69), "trained jointly (2)": (0.83, 0.67),
+}
 T4_PARAMETERS = {"RRNN": "≈0.5m", "CSS": "≈9m", "SkelNet": "≈0.3m"}
 
 _ACTIONS = {"h36m": H36M_ACTIONS, "cmu": CMU_ACTIONS}
@@ -107,6 +126,10 @@ PAPER = {
                for d, v in zip(("h36m", "cmu"), pair)},
     "table4": {(d, method, "average", f"noise {level}"): v for method, by in _T4.items()
                for d, values in by.items() for level, v in zip((0.1, 0.3, 0.5), values)},
+    "table5": {(d, method, a, "MoF10"): v for method, by in _T5.items()
+               for d, actions in by.items() for a, v in actions.items()},
+    "table6": {(d, label, "average", "MoF10"): v for label, pair in _T6.items()
+               for d, v in zip(("h36m", "cmu"), pair)},
 }
 
 

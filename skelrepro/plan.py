@@ -8,11 +8,12 @@ are one run in the cache, read at each table's own budget.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 from .profiles import Profile
-from .runs import POOLED, RunConfig, TrainConfig
+from .runs import POOLED, RunConfig, TrainConfig, Upstream
 
 LONG, SHORT = 25, 10
 
@@ -64,9 +65,21 @@ CMU_GAP_REFERENCE = "headline regime"
 # converging loss, short-term, the first H3.6M action of the paper's tables)
 CRNN_CURVE_RUN = RunConfig("h36m", "walking", SHORT, family="crnn", variant="crnn", holdout=True)
 
+# Notebook 04 (Tables 5, 6 and the Skel-TNet rows of 1a, 1b, 2): the components of
+# Skel-TNet and its ablations, label -> (family, variant, which upstream models it merges)
+SKELTNET = {
+    "SkelNet": ("skelnet", "skelnet", None),  # Table 5's row: the headline SkelNet (Table 1b)
+    "spatial": ("skelnet", "long_prior", None),  # SkelNet with the long prior, S = 10
+    "C-RNN": ("crnn", "crnn", None),  # the converging loss
+    "C-RNN (sampling-based loss)": ("crnn", "crnn_sampling_loss", None),  # Table 5's "w/o"
+    "Skel-TNet": ("merging", "merging", ("spatial", "C-RNN")),
+    "w/o T": ("merging", "merging_without_t", ("spatial",)),  # Table 6
+    "w/o S": ("merging", "merging_without_s", ("C-RNN",)),
+}
+
 # Every job name jobs() knows, in the order the notebooks use them
 TABLES = ("skelnet", "table3", "table3_budget", "table4", "table4_variance", "cmu_gap",
-          "crnn_curve")
+          "crnn_curve", "skeltnet")
 
 
 @dataclass(frozen=True)
@@ -152,6 +165,26 @@ def cmu_gap_runs(avail: dict[str, list[str]], seed: int,
     return out
 
 
+def skeltnet_runs(avail: dict[str, list[str]], seed: int, profile: Profile) -> dict[tuple, RunConfig]:
+    """(label, dataset, action, t_out) -> run, for every SKELTNET component on every
+    evaluable H3.6M action (one model each, as the official drivers train) and on pooled
+    CMU (SkelNet's CMU regime), at each of the profile's Skel-TNet horizons. A merging run's
+    upstream are the spatial and C-RNN runs of its window, at their budgets."""
+    budgets = {"skelnet": profile.iterations, "crnn": profile.crnn_iterations}
+    targets = [("h36m", a) for a in avail.get("h36m", [])]
+    targets += [("cmu", POOLED)] if avail.get("cmu") else []
+    out: dict[tuple, RunConfig] = {}
+    for t_out in profile.skeltnet_horizons:
+        for dataset, action in targets:
+            base = headline_run(dataset, action, t_out, seed)
+            for label, (family, variant, inputs) in SKELTNET.items():
+                upstream = tuple(Upstream(out[(u, dataset, action, t_out)],
+                                          budgets[SKELTNET[u][0]]) for u in inputs or ())
+                out[(label, dataset, action, t_out)] = dataclasses.replace(
+                    base, family=family, variant=variant, upstream=upstream)
+    return out
+
+
 TABLE2_ACTIONS = ("eating", "smoking", "discussion")
 
 
@@ -216,6 +249,15 @@ def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
             if "walking" in avail.get("h36m", []):
                 out.append(Job(table, (CRNN_CURVE_RUN,), profile.crnn_curve_iterations,
                                profile.crnn_curve))
+        elif table == "skeltnet":
+            runs = skeltnet_runs(avail, seed[0], profile)
+            for family, iterations in (("skelnet", profile.iterations),
+                                       ("crnn", profile.crnn_iterations),
+                                       ("merging", profile.merging_iterations)):
+                mine = tuple(r for r in runs.values() if r.family == family)
+                if mine:
+                    snaps = headline_snapshots(profile) if family == "skelnet" else ()
+                    out.append(Job(table, mine, iterations, snaps))
         elif table == "table4_variance":
             snaps = tuple(s for s in profile.study_snapshots if s < profile.second_reading_iterations)
             out.append(Job(table, tuple(robustness_runs(avail, seed, ("variance",))),

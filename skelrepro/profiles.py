@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .models import crnn
+from .models import crnn, merging
 from .runs import PAPER_ITERATIONS
 
 
@@ -36,6 +36,11 @@ class Profile:
     # at these snapshots: the convergence curve the reduced C-RNN budgets are chosen from
     crnn_curve: tuple[int, ...] = ()
     crnn_curve_iterations: int = crnn.ITERATIONS
+    # notebook 04 (Skel-TNet): each C-RNN's budget, the Merging network's, and the horizons
+    # trained (the spatial SkelNet of Skel-TNet trains for ``iterations``, as SkelNet does)
+    crnn_iterations: int = crnn.ITERATIONS
+    merging_iterations: int = merging.ITERATIONS
+    skeltnet_horizons: tuple[int, ...] = (10, 25)
 
 
 # The CMU gap (notebook 07, 16 runs on our copy: 6 pooled, 2 x 5 per action). The paper
@@ -44,13 +49,21 @@ class Profile:
 # model-iteration), snapshots of the same runs that the paper profile continues.
 GAP_SNAPSHOTS = (1_000, 2_000, 5_000, 10_000, 15_000, 20_000, 25_000)
 CPU_GAP_ITERATIONS = 10_000
+# Skel-TNet (notebook 04). One C-RNN iteration (both passes, batch 16, T = 10) costs
+# ~0.25-0.37 s on one core of this machine (no AMX: bf16 does not pay), so the official
+# 15,000 per action is ~1.3 h a run. The cpu profile trains the short-term models only, each
+# C-RNN for 1,000 iterations: provisional, from the first points of the convergence curve
+# (the walking C-RNN's validation MoF10 is 1.248 / 1.154 / 1.154 at 250 / 500 / 1,000);
+# notebook 04 shows the whole curve. ~24 C-RNNs x 1,000 x 0.3 s = 2 core-hours.
 CRNN_CURVE = (250, 500, 1_000, 2_000, 3_000, 4_000, 5_000, 7_500, 10_000, 12_500)
+CPU_CRNN_ITERATIONS = 1_000
 
 PROFILES = {
     "smoke": Profile("smoke", True, 60, (0,), ("srnn8", "win256"),
                      study_iterations=20, study_snapshots=(10,), second_reading_iterations=10,
                      budget_check=(40,), gap_iterations=20, gap_snapshots=(10,),
-                     crnn_curve=(5,), crnn_curve_iterations=10),
+                     crnn_curve=(5,), crnn_curve_iterations=10, crnn_iterations=10,
+                     merging_iterations=5),
     # studies: 2,000 iterations per run (1/15 of the paper's), both readings of Table 4, a
     # budget set by compute: on a 2-core AVX-512 machine without AMX one SkelNet
     # model-iteration costs ~40-47 ms with two jobs, so each 1k of the ~200 study runs takes
@@ -65,7 +78,8 @@ PROFILES = {
                    second_reading_iterations=2_000, budget_check=(3_000, 4_000),
                    gap_iterations=CPU_GAP_ITERATIONS,
                    gap_snapshots=tuple(s for s in GAP_SNAPSHOTS if s < CPU_GAP_ITERATIONS),
-                   crnn_curve=CRNN_CURVE),
+                   crnn_curve=CRNN_CURVE, crnn_iterations=CPU_CRNN_ITERATIONS,
+                   skeltnet_horizons=(10,)),
     "paper": Profile("paper", False, PAPER_ITERATIONS, (0,), ("srnn8", "win256"),
                      snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
                      study_iterations=PAPER_ITERATIONS,

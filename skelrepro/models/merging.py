@@ -32,6 +32,7 @@ import torch.nn.functional as F
 from torch import nn
 
 LRELU_SLOPE = 0.2
+ITERATIONS = 1_500  # the official README's command (its flag's default is 50,000)
 
 
 @dataclass(frozen=True)

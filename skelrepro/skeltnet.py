@@ -1,0 +1,213 @@
+"""Notebook 04: Skel-TNet, its components and its ablations (Tables 5, 6 and the Skel-TNet
+rows of Tables 1a, 1b, 2).
+
+Every component of ``plan.SKELTNET`` is a run of its own, read at its family's budget (the
+profile's), last model, no selection on the test windows. "w/o M" of Table 6 trains
+nothing: it is the average of the spatial SkelNet's and the C-RNN's predictions. The
+paper's "trained jointly (1)/(2)" rows are not specified well enough to build (which
+parts are frozen when, for how long, with which losses), so Table 6 shows them as the
+paper's numbers only, with that reason.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import torch
+
+from .baselines import zero_velocity
+from .context import Context
+from .evaluation import evaluate
+from .experiments import (METHOD, SHORT_METRICS, LONG_METRICS, TABLE2_METRICS, eval_data,
+                          run_actions, run_eval_data, run_predictor)
+from .plan import CRNN_CURVE_RUN, SHORT, TABLE2_ACTIONS, skeltnet_runs
+from .protocol import TRAINING, VALIDATION
+from .runs import RunConfig, run_dir, snapshot_path
+from .studies import paired_difference
+from .tables import attach_paper, summary_rows, with_aggregates
+
+AVERAGE = "w/o M"  # Table 6: the two components averaged, nothing trained
+OURS = {"SkelNet": METHOD, "Skel-TNet": "Skel-TNet (ours)", "C-RNN": "C-RNN (ours)",
+        "spatial": "spatial SkelNet, long prior (ours)",
+        "C-RNN (sampling-based loss)": "C-RNN, sampling-based loss (ours)",
+        "w/o T": "w/o T (ours)", "w/o S": "w/o S (ours)", AVERAGE: "w/o M (ours)"}
+JOINTLY = ("trained jointly (1)", "trained jointly (2)")
+JOINTLY_NOTE = ("not reproduced: the paper does not say which parts are frozen when, for how "
+                "long or with which losses")
+
+
+def budget(ctx: Context, run: RunConfig) -> int:
+    return {"skelnet": ctx.profile.iterations, "crnn": ctx.profile.crnn_iterations,
+            "merging": ctx.profile.merging_iterations}[run.family]
+
+
+def budget_note(ctx: Context) -> str:
+    p = ctx.profile
+    return (f"one model per action (CMU: one on all actions, pooled stats); C-RNN "
+            f"{p.crnn_iterations:,} iterations (official 15,000), Merging {p.merging_iterations:,}, "
+            f"SkelNet {p.iterations:,}; {p.name} profile; last model (no test-set selection)")
+
+
+def _average(a, b):
+    def predict(observed: np.ndarray, t_out: int) -> np.ndarray:
+        return 0.5 * (a(observed, t_out) + b(observed, t_out))
+    return predict
+
+
+def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
+    """(label, dataset, action, t_out) -> Evaluation of every component on ``protocol``,
+    the average "w/o M" included (a pooled CMU model is scored on every CMU action)."""
+    runs = skeltnet_runs(ctx.avail, ctx.profile.seeds[0], ctx.profile)
+    out, predictors = {}, {}
+    for (label, dataset, action, t_out), run in runs.items():
+        predictors[(label, dataset, action, t_out)] = run_predictor(run, ctx.data_id, budget(ctx, run), ctx.device)
+    for (label, dataset, action, t_out), run in runs.items():
+        for target in run_actions(run, ctx.avail):
+            data = run_eval_data(run, ctx.root, target)
+            out[(label, dataset, target, t_out)] = evaluate(
+                data, target, protocol, t_out, predictors[(label, dataset, action, t_out)])
+            if label == "spatial":
+                mean = _average(predictors[("spatial", dataset, action, t_out)],
+                                predictors[("C-RNN", dataset, action, t_out)])
+                out[(AVERAGE, dataset, target, t_out)] = evaluate(data, target, protocol, t_out, mean)
+    return out
+
+
+def _rows(ctx: Context, evals: dict, protocol: str, labels: tuple[str, ...], t_out: int,
+          metrics: tuple[str, ...], actions: tuple[str, ...] | None = None) -> list[dict]:
+    rows = []
+    for (label, dataset, action, t), ev in evals.items():
+        if label in labels and t == t_out and (actions is None or action in actions):
+            rows += summary_rows(dataset, protocol, OURS[label], action, ev.summary(), t_out,
+                                 len(ev.windows), metrics, note=budget_note(ctx))
+    for dataset, action in dict.fromkeys((d, a) for (_, d, a, t) in evals if t == t_out):
+        if actions is None or action in actions:
+            ev = evaluate(eval_data(dataset, ctx.root, action), action, protocol, t_out, zero_velocity)
+            rows += summary_rows(dataset, protocol, "zero-velocity", action, ev.summary(), t_out,
+                                 len(ev.windows), metrics)
+    return rows
+
+
+def table1(ctx: Context, evals: dict[str, dict], t_out: int) -> pd.DataFrame:
+    """Table 1(b) (T = 10) or 1(a) (T = 25): Skel-TNet beside our SkelNet, zero-velocity and
+    the paper, per action. ``evals``: protocol -> evaluations()."""
+    metrics = SHORT_METRICS if t_out == SHORT else LONG_METRICS
+    rows = [r for protocol, ev in evals.items()
+            for r in _rows(ctx, ev, protocol, ("Skel-TNet", "SkelNet"), t_out, metrics)]
+    table = "table1b" if t_out == SHORT else "table1a"
+    return attach_paper(with_aggregates(rows), table,
+                        {OURS["Skel-TNet"]: "Skel-TNet", METHOD: "SkelNet"}, real_data=not ctx.synthetic)
+
+
+def table2(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
+    """Table 2: H3.6M Euler error at 80-400 ms on its three actions (the evaluable ones)."""
+    rows = [r for protocol, ev in evals.items()
+            for r in _rows(ctx, ev, protocol, ("Skel-TNet", "SkelNet"), SHORT, TABLE2_METRICS,
+                           TABLE2_ACTIONS) if r["dataset"] == "h36m"]
+    return attach_paper(pd.DataFrame(rows), "table2",
+                        {OURS["Skel-TNet"]: "Skel-TNet", METHOD: "SkelNet"}, real_data=not ctx.synthetic)
+
+
+def table5(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
+    """Table 5: SkelNet, the C-RNN with the converging loss and with the sampling-based loss
+    alone, each trained on its own, short-term, per action and averaged over every action."""
+    labels = ("SkelNet", "C-RNN", "C-RNN (sampling-based loss)")
+    rows = [r for protocol, ev in evals.items()
+            for r in _rows(ctx, ev, protocol, labels, SHORT, ("MoF10",))]
+    return attach_paper(with_aggregates(rows), "table5", {OURS[k]: k for k in labels},
+                        real_data=not ctx.synthetic)
+
+
+def table6(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
+    """Table 6: the average short-term MoF of Skel-TNet and its ablations over every
+    action, and the two jointly-trained rows as the paper's numbers only."""
+    labels = ("Skel-TNet", "w/o T", "w/o S", AVERAGE)
+    rows = [r for protocol, ev in evals.items()
+            for r in _rows(ctx, ev, protocol, labels, SHORT, ("MoF10",))]
+    df = with_aggregates(rows)
+    df = df[df["action"].isin(["average", "std"]) & (df["method"] != "zero-velocity")]
+    datasets = list(dict.fromkeys(df["dataset"]))
+    extra = [dict(dataset=d, protocol="srnn8", method=label, action="average", metric="MoF10",
+                  value=np.nan, t_out=SHORT, n_windows=0, note=JOINTLY_NOTE)
+             for d in datasets for label in JOINTLY]
+    df = pd.concat([df, pd.DataFrame(extra)], ignore_index=True)
+    names = {**{OURS[k]: k for k in labels}, **{k: k for k in JOINTLY}}
+    names[OURS["Skel-TNet"]] = "Skel-TNet"
+    return attach_paper(df, "table6", names, real_data=not ctx.synthetic, published_averages=True)
+
+
+def horizon_curves(evals: dict, labels: tuple[str, ...], t_out: int = SHORT) -> pd.DataFrame:
+    """Mean error per predicted frame over every action of each dataset, per component."""
+    rows = []
+    for (label, dataset, action, t), ev in evals.items():
+        if label in labels and t == t_out:
+            for frame, e in enumerate(ev.curve()):
+                rows.append(dict(method=OURS[label], dataset=dataset, action=action,
+                                 ms=(frame + 1) * 40, error=e))
+    df = pd.DataFrame(rows)
+    return df.groupby(["dataset", "method", "ms"], sort=False)["error"].mean().reset_index()
+
+
+def merge_weights(ctx: Context) -> pd.DataFrame:
+    """The learned (w_s, w_t) of every Skel-TNet Merging network."""
+    rows = []
+    for (label, dataset, action, t_out), run in skeltnet_runs(ctx.avail, ctx.profile.seeds[0], ctx.profile).items():
+        if label == "Skel-TNet":
+            state = torch.load(snapshot_path(run, ctx.data_id, budget(ctx, run)), map_location="cpu")["state"]
+            w_s, w_t = state["weights"].tolist()
+            rows.append(dict(dataset=dataset, action=action, t_out=t_out, w_s=w_s, w_t=w_t))
+    return pd.DataFrame(rows)
+
+
+def loss_terms(ctx: Context) -> pd.DataFrame:
+    """The C-RNNs' two loss terms over training (unweighted MSE, normalized space), averaged
+    over the H3.6M short-term runs, and the validation curve run's."""
+    runs = [r for (label, d, a, t), r in skeltnet_runs(ctx.avail, ctx.profile.seeds[0], ctx.profile).items()
+            if label == "C-RNN" and d == "h36m" and t == SHORT]
+    logs = []
+    for run in runs:
+        path = run_dir(run, ctx.data_id) / "log.csv"
+        if path.is_file():
+            logs.append(pd.read_csv(path).assign(action=run.action))
+    if not logs:
+        return pd.DataFrame(columns=["iteration", "mse_forced", "mse_free"])
+    df = pd.concat(logs)
+    return df.groupby("iteration")[["mse_forced", "mse_free"]].mean().reset_index()
+
+
+def crnn_curve(ctx: Context) -> pd.DataFrame:
+    """The C-RNN whose curve sets the reduced budget: MoF10 on its training windows and on
+    the held-out file at every snapshot, zero-velocity as the level (a label without
+    iterations), in plots.plot_split_curves' layout."""
+    run = CRNN_CURVE_RUN
+    data = run_eval_data(run, ctx.root, run.action)
+    rows = []
+    for split in (TRAINING, VALIDATION):
+        for it in sorted({*ctx.profile.crnn_curve, ctx.profile.crnn_curve_iterations}):
+            if not snapshot_path(run, ctx.data_id, it).exists():
+                continue
+            ev = evaluate(data, run.action, split, SHORT, run_predictor(run, ctx.data_id, it, ctx.device))
+            rows.append(dict(label="C-RNN (walking)", split=split, iteration=it, action="average",
+                             value=ev.summary()["MoF10"]))
+        ev = evaluate(data, run.action, split, SHORT, zero_velocity)
+        rows.append(dict(label="zero-velocity", split=split, iteration=None, action="average",
+                         value=ev.summary()["MoF10"]))
+    return pd.DataFrame(rows)
+
+
+def claim(evals: dict[str, dict], dataset: str = "h36m", n_boot: int = 2000) -> pd.DataFrame:
+    """The paper's central claim on 256 windows: Skel-TNet against each component alone
+    (average MoF10 over the actions; gain > 0: Skel-TNet is better), with a 95% interval from
+    resampling the windows of every action together."""
+    ev = evals["win256"]
+    by_label = {}
+    for (label, d, action, t), e in ev.items():
+        if d == dataset and t == SHORT:
+            by_label.setdefault(label, {})[(d, action)] = e
+    rows = []
+    for other in ("spatial", "C-RNN", AVERAGE, "SkelNet"):
+        if other in by_label:
+            diff = paired_difference(by_label["Skel-TNet"], by_label[other], n_boot=n_boot)
+            rows.append({"Skel-TNet against": OURS[other],
+                         "gain": diff["difference"], "ci low": diff["ci_low"],
+                         "ci high": diff["ci_high"]})
+    return pd.DataFrame(rows)
