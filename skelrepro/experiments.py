@@ -232,21 +232,23 @@ def _skelnet_rows(dataset, protocol, action, method, items, metrics, iteration) 
                         len(ev.windows), metrics, note=note)
 
 
-def export_predictions(evals: dict, out_dir: str | Path, table: str) -> list[Path]:
+def export_predictions(evals: dict, out_dir: str | Path, table: str,
+                       method: str | None = None) -> list[Path]:
     """results/predictions/<table>/<dataset>_<action>.npz: raw exp-map predictions (float32)
-    with the ground truth, the observed frames and the window starts, for re-scoring."""
+    with the ground truth, the observed frames and the window starts, for re-scoring.
+    ``evals``: {(run, action): Evaluation}; ``method`` names them all (default: method_of)."""
     folder = Path(out_dir) / "predictions" / table
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for (run, action), ev in evals.items():
-        method = method_of(run)
-        tag = "" if method == METHOD else "_per_action"
+        tag = "" if method or method_of(run) == METHOD else "_per_action"
+        method_name = method or method_of(run)
         path = folder / f"{run.dataset}_{action}{tag}.npz"
         np.savez_compressed(
             path, prediction=ev.pred.astype(np.float32), ground_truth=ev.target.astype(np.float32),
             observed=ev.observed.astype(np.float32), starts=ev.windows.starts,
             sequences=np.array(["/".join(map(str, s)) for s in ev.windows.seqs]),
-            dataset=run.dataset, action=action, protocol=ev.windows.protocol, method=method)
+            dataset=run.dataset, action=action, protocol=ev.windows.protocol, method=method_name)
         paths.append(path)
     return paths
 

@@ -296,3 +296,51 @@ def plot_split_curves(curve: pd.DataFrame, reference: str, title: str = "") -> p
                 ax.plot(grp.iteration, grp.value, "o-", lw=1, ms=3, label=label)
         ax.set_title({"train": "training windows", "val": "validation windows (held out)"}.get(split, split))
     return _iteration_panels(fig, axes[0], title)
+
+
+def plot_loss_terms(terms: pd.DataFrame, alpha: float, beta: float, title: str = "") -> plt.Figure:
+    """The C-RNN's two loss terms over training: the teacher-forced MSE (what the decoder
+    learns from the ground truth) and the free-running one (what it is tested on)."""
+    fig, ax = plt.subplots(figsize=(6, 3.4))
+    ax.plot(terms["iteration"], terms["mse_forced"], lw=1, label=f"teacher-forced MSE (weight {alpha:g})")
+    ax.plot(terms["iteration"], terms["mse_free"], lw=1, label=f"free-running MSE (weight {beta:g})")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("MSE (normalized)")
+    ax.set_yscale("log")
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def plot_horizon(curves: pd.DataFrame, title: str = "") -> plt.Figure:
+    """Error against the predicted frame's time, one line per method, one panel per dataset."""
+    datasets = list(dict.fromkeys(curves["dataset"]))
+    fig, axes = plt.subplots(1, len(datasets), figsize=(5 * len(datasets), 3.4), squeeze=False)
+    for ax, dataset in zip(axes[0], datasets):
+        for method, grp in curves[curves.dataset == dataset].groupby("method", sort=False):
+            ax.plot(grp["ms"], grp["error"], "o-", ms=3, lw=1, label=method)
+        ax.set_title(dataset)
+        ax.set_xlabel("ms ahead (nominal 40 ms per frame)")
+        ax.set_ylabel("Euler error (rad), mean over actions")
+        ax.legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def plot_merge_weights(weights: pd.DataFrame, title: str = "") -> plt.Figure:
+    """The Merging network's learned scalars per model: how much of SkelNet's (w_s) and of
+    the C-RNN's (w_t) prediction enters the merge before the MLP corrects it."""
+    labels = [f"{d}/{a} T={t}" for d, a, t in zip(weights.dataset, weights.action, weights.t_out)]
+    x = np.arange(len(labels))
+    fig, ax = plt.subplots(figsize=(max(5, 0.45 * len(labels) + 2), 3.4))
+    ax.bar(x - 0.2, weights.w_s, 0.4, label="w_s (SkelNet)")
+    ax.bar(x + 0.2, weights.w_t, 0.4, label="w_t (C-RNN)")
+    ax.axhline(0.5, color="gray", ls=":", lw=1)
+    ax.set_xticks(x, labels, rotation=60, ha="right", fontsize=7)
+    ax.set_ylabel("learned weight (initial 0.5)")
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    return fig

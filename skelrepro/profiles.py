@@ -63,7 +63,7 @@ PROFILES = {
                      study_iterations=20, study_snapshots=(10,), second_reading_iterations=10,
                      budget_check=(40,), gap_iterations=20, gap_snapshots=(10,),
                      crnn_curve=(5,), crnn_curve_iterations=10, crnn_iterations=10,
-                     merging_iterations=5),
+                     merging_iterations=5, skeltnet_horizons=(10,)),
     # studies: 2,000 iterations per run (1/15 of the paper's), both readings of Table 4, a
     # budget set by compute: on a 2-core AVX-512 machine without AMX one SkelNet
     # model-iteration costs ~40-47 ms with two jobs, so each 1k of the ~200 study runs takes

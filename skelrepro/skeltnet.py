@@ -18,10 +18,10 @@ from .baselines import zero_velocity
 from .context import Context
 from .evaluation import evaluate
 from .experiments import (METHOD, SHORT_METRICS, LONG_METRICS, TABLE2_METRICS, eval_data,
-                          run_actions, run_eval_data, run_predictor)
+                          export_predictions, run_actions, run_eval_data, run_predictor)
 from .plan import CRNN_CURVE_RUN, SHORT, TABLE2_ACTIONS, skeltnet_runs
 from .protocol import TRAINING, VALIDATION
-from .runs import RunConfig, run_dir, snapshot_path
+from .runs import POOLED, RunConfig, run_dir, snapshot_path
 from .studies import paired_difference
 from .tables import attach_paper, summary_rows, with_aggregates
 
@@ -130,6 +130,8 @@ def table6(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
                   value=np.nan, t_out=SHORT, n_windows=0, note=JOINTLY_NOTE)
              for d in datasets for label in JOINTLY]
     df = pd.concat([df, pd.DataFrame(extra)], ignore_index=True)
+    order = [OURS[k] for k in labels] + list(JOINTLY)  # the paper's row order
+    df = df.sort_values("method", key=lambda m: m.map(order.index), kind="stable", ignore_index=True)
     names = {**{OURS[k]: k for k in labels}, **{k: k for k in JOINTLY}}
     names[OURS["Skel-TNet"]] = "Skel-TNet"
     return attach_paper(df, "table6", names, real_data=not ctx.synthetic, published_averages=True)
@@ -211,3 +213,12 @@ def claim(evals: dict[str, dict], dataset: str = "h36m", n_boot: int = 2000) -> 
                          "gain": diff["difference"], "ci low": diff["ci_low"],
                          "ci high": diff["ci_high"]})
     return pd.DataFrame(rows)
+
+
+def export(ctx: Context, evals: dict, t_out: int) -> list:
+    """The Skel-TNet rows' predictions (srnn8) as results/predictions/table1{a,b}_skeltnet/."""
+    runs = skeltnet_runs(ctx.avail, ctx.profile.seeds[0], ctx.profile)
+    pairs = {(runs[(label, d, a if d == "h36m" else POOLED, t)], a): ev
+             for (label, d, a, t), ev in evals.items() if label == "Skel-TNet" and t == t_out}
+    table = "table1b_skeltnet" if t_out == SHORT else "table1a_skeltnet"
+    return export_predictions(pairs, ctx.out_dir, table, method=OURS["Skel-TNet"])

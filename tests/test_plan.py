@@ -5,7 +5,7 @@ import pytest
 
 from skelrepro.data.manifest import data_id
 from skelrepro.plan import (CMU_GAP, CMU_GAP_PER_ACTION, CMU_GAP_REFERENCE, NOISE_LEVELS, TABLES,
-                            cmu_gap_runs, jobs, noise_std, reading_iterations)
+                            cmu_gap_runs, jobs, noise_std, reading_iterations, skeltnet_runs)
 from skelrepro.profiles import PROFILES
 from skelrepro.runs import RunConfig
 from skelrepro.train import train_group, train_runs
@@ -86,3 +86,26 @@ def test_the_cmu_gap_chooses_on_validation_only():
     assert (picked["label"], picked["iteration"], picked["value"]) == (
         "speed augmentation (rows at rates 1, 2, 3)", 20, 0.8)
     assert (picked["reference_iteration"], picked["reference_value"]) == (20, 0.9)
+
+
+@pytest.mark.parametrize("name", PROFILES)
+def test_skeltnet_merges_snapshots_that_earlier_jobs_keep(name):
+    profile = PROFILES[name]
+    planned = jobs(("skeltnet",), AVAIL, profile)
+    kept = {}
+    for i, job in enumerate(planned):
+        for run in job.runs:
+            for up in run.upstream:  # trained by an earlier job, to a kept snapshot
+                assert kept.get(up.run, (len(planned), set()))[0] < i, (name, run.label())
+                assert up.iteration in kept[up.run][1]
+        for run in job.runs:
+            kept[run] = (i, set(job.snapshots) | {job.iterations})
+    runs = skeltnet_runs(AVAIL, 0, profile)
+    t = profile.skeltnet_horizons[0]
+    full, without_t = runs[("Skel-TNet", "h36m", "walking", t)], runs[("w/o T", "h36m", "walking", t)]
+    assert [u.run for u in full.upstream] == [runs[("spatial", "h36m", "walking", t)], runs[("C-RNN", "h36m", "walking", t)]]
+    assert [u.iteration for u in full.upstream] == [profile.iterations, profile.crnn_iterations]
+    assert without_t.upstream == full.upstream[:1]
+    # Table 5's SkelNet row is the headline run of Table 1(b): one run in the cache
+    assert runs[("SkelNet", "h36m", "walking", t)] == RunConfig("h36m", "walking", t)
+    assert runs[("spatial", "cmu", "all", t)].stats == "pooled"
