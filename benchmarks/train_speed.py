@@ -2,6 +2,7 @@
 
     python benchmarks/train_speed.py [--t-out 25] [--seconds 5]
     python benchmarks/train_speed.py --family crnn [--t-out 10]
+    python benchmarks/train_speed.py --family rrnn [--t-out 10]
 
 Compares (1 torch thread, batch 16, code widths 128-256-128, long-term rollout):
   naive      a textbook port (five nn.Sequential branches, autograd, torch.optim.SGD),
@@ -13,6 +14,9 @@ C-RNN (1 thread, batch 16, hidden 1024, H3.6M dims, the converging loss, Adam, c
   naive      the two passes one after the other through autograd (the model's reference
              path, ``loss(lockstep=False)``);
   lockstep   the library's step: both passes as one batch, hand-written backward.
+RRNN (1 thread, batch 16, hidden 1024, 49 encoder + T decoder steps, SGD, clip 5):
+  naive      the step-by-step autograd rollout (``loss(fast=False)``);
+  library    the same rollout with the hand-written backward (gru_rollout.py).
 The machine is noisy: the cases are interleaved round-robin and the median is reported.
 """
 from __future__ import annotations
@@ -26,6 +30,8 @@ from torch import nn
 
 from skelrepro.models.crnn import CRNN
 from skelrepro.models.crnn import VARIANTS as CRNN_VARIANTS
+from skelrepro.models.rrnn import RRNN
+from skelrepro.models.rrnn import VARIANTS as RRNN_VARIANTS
 from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
 from skelrepro.data.parts import get_partition
 from skelrepro.runs import TrainConfig
@@ -61,8 +67,8 @@ def naive_iteration(model, opt, x, target):
     opt.step()
 
 
-def crnn_iteration(model, opt, window, t_out, lockstep):
-    loss = model.loss(window, t_out, lockstep=lockstep)
+def engine_iteration(model, opt, window, t_out, **fast):
+    loss = model.loss(window, t_out, **fast)
     opt.zero_grad(set_to_none=True)
     loss.backward()
     nn.utils.clip_grad_norm_(model.parameters(), model.config.clip)
@@ -90,7 +96,17 @@ def crnn_cases(t: int, b: int) -> dict:
         model = CRNN(CRNN_VARIANTS["crnn"], 54, torch.Generator().manual_seed(0)).train()
         opt, _ = model.configure_optimizer()
         cases[name] = (1, lambda m=model, o=opt, ls=lockstep:
-                       crnn_iteration(m, o, torch.randn(b, 10 + t, 54), t, ls))
+                       engine_iteration(m, o, torch.randn(b, 10 + t, 54), t, lockstep=ls))
+    return cases
+
+
+def rrnn_cases(t: int, b: int) -> dict:
+    cases = {}
+    for name, fast in (("naive", False), ("library", True)):
+        model = RRNN(RRNN_VARIANTS["rrnn"], 54, torch.Generator().manual_seed(0))
+        opt, _ = model.configure_optimizer()
+        cases[name] = (1, lambda m=model, o=opt, f=fast:
+                       engine_iteration(m, o, torch.randn(b, 50 + t, 54), t, fast=f))
     return cases
 
 
@@ -99,11 +115,11 @@ def main() -> None:
     parser.add_argument("--t-out", type=int, default=25)
     parser.add_argument("--seconds", type=float, default=5.0, help="per case and round")
     parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--family", choices=("skelnet", "crnn"), default="skelnet")
+    parser.add_argument("--family", choices=("skelnet", "crnn", "rrnn"), default="skelnet")
     args = parser.parse_args()
     set_threads(1)
     t, b = args.t_out, 16
-    cases = (skelnet_cases if args.family == "skelnet" else crnn_cases)(t, b)
+    cases = {"skelnet": skelnet_cases, "crnn": crnn_cases, "rrnn": rrnn_cases}[args.family](t, b)
     samples = {name: [] for name in cases}
     for _ in range(args.rounds):
         for name, (k, fn) in cases.items():
@@ -118,8 +134,9 @@ def main() -> None:
     for name, ms in med.items():
         print(f"  {name:>8}: {ms:7.2f} ms per model-iteration   (rounds: "
               + ", ".join(f"{s:.1f}" for s in samples[name]) + ")")
-    if args.family == "crnn":
-        print(f"  speed-up naive / lockstep: {med['naive'] / med['lockstep']:.2f}x")
+    if args.family != "skelnet":
+        fast = "lockstep" if args.family == "crnn" else "library"
+        print(f"  speed-up naive / {fast}: {med['naive'] / med[fast]:.2f}x")
         return
     print(f"  speed-up naive / K=15: {med['naive'] / med['K=15']:.2f}x;  autograd / K=15: "
           f"{med['autograd'] / med['K=15']:.2f}x;  K=1 / K=15: {med['K=1'] / med['K=15']:.2f}x")

@@ -1,6 +1,6 @@
 """A run's model, whatever its family: built, trained, loaded from a snapshot, turned into a
-predictor. Families whose model owns its loss and optimizer (the C-RNN, the Merging network;
-RRNN and CSS later) train here; SkelNet keeps its stacked fast path (``train.py``) and is
+predictor. Families whose model owns its loss and optimizer (the C-RNN, the Merging network,
+RRNN; CSS later) train here; SkelNet keeps its stacked fast path (``train.py``) and is
 built, loaded and evaluated here like the others.
 
 The loop is the same for every family and reads top to bottom: draw a batch, the model's
@@ -23,6 +23,7 @@ from .data.io import DataError
 from .data.specs import get_spec
 from .models.crnn import CRNN
 from .models.merging import Merging
+from .models.rrnn import RRNN
 from .models.skelnet import StackedSkelNet
 from .protocol import TrainSampler
 from .runs import POOLED, RunConfig, cache_root, load_for_run, run_dir, run_seed, snapshot_path
@@ -37,6 +38,8 @@ def build(run: RunConfig, data_id: str = "", generator: torch.Generator | None =
         return StackedSkelNet(run.model, run.dataset, 1, [generator or torch.Generator().manual_seed(0)])
     if run.family == "crnn":
         return CRNN(run.model, dim, generator)
+    if run.family == "rrnn":
+        return RRNN(run.model, dim, generator)
     if run.family == "merging":
         families = tuple(u.run.family for u in run.upstream)
         if families != run.model.inputs or any(u.run.t_out != run.t_out for u in run.upstream):

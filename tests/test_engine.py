@@ -143,3 +143,16 @@ def test_pool_workers_end_when_their_parent_is_killed(tmp_path):
         time.sleep(0.1)
     os.kill(worker, signal.SIGKILL)
     pytest.fail(f"pool worker {worker} outlived its killed parent")
+
+
+def test_an_rrnn_run_trains_and_predicts_through_the_seam(synthetic_root, tmp_path, monkeypatch):
+    monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
+    did = data_id(synthetic_root)
+    run = RunConfig("h36m", "walking", 10, family="rrnn", variant="rrnn")
+    train_run(run, synthetic_root, did, 2, progress=False)
+    obs = np.random.default_rng(0).normal(size=(3, 50, 54))
+    pred = ex.run_predictor(run, did, 2)(obs, 10)
+    assert pred.shape == (3, 10, 54) and np.isfinite(pred).all()
+    changed = obs.copy()
+    changed[:, 0] += 1.0  # the encoder reads the first observed frame too
+    assert not np.allclose(ex.run_predictor(run, did, 2)(changed, 10), pred)

@@ -20,15 +20,18 @@ decoder FCs only.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
+from .gru_rollout import GRURollout, Layer, glorot, tf_gru_cell
+
 LRELU_SLOPE = 0.2
 ITERATIONS = 15_000  # the official driver's budget (per action)
+# the decoder after the GRU: projection (linear), FC 512 (LReLU, dropout), FC to the pose
+DECODER = (Layer(), Layer(lrelu=LRELU_SLOPE, dropout=True), Layer())
 
 
 @dataclass(frozen=True)
@@ -59,21 +62,6 @@ VARIANTS: dict[str, CRNNConfig] = {
 }
 
 
-def tf_gru_cell(x: torch.Tensor, h: torch.Tensor, w_g: torch.Tensor, b_g: torch.Tensor,
-                w_c: torch.Tensor, b_c: torch.Tensor) -> torch.Tensor:
-    """TensorFlow's GRUCell: kernels are (input + hidden, out), the gates' halves are (r, u)."""
-    r, u = torch.sigmoid(torch.cat([x, h], -1) @ w_g + b_g).chunk(2, dim=-1)
-    c = torch.tanh(torch.cat([x, r * h], -1) @ w_c + b_c)
-    return u * h + (1 - u) * c
-
-
-def _glorot(fan_in: int, fan_out: int, generator: torch.Generator | None) -> nn.Parameter:
-    """TF's default kernel initializer: U(-a, a), a = sqrt(6 / (fan_in + fan_out))."""
-    a = math.sqrt(6.0 / (fan_in + fan_out))
-    w = torch.empty(fan_in, fan_out, dtype=torch.float64).uniform_(-a, a, generator=generator)
-    return nn.Parameter(w.float())
-
-
 class CRNN(nn.Module):
     """One C-RNN on ``dim`` normalized pose dims (kernels stored (in, out), as in TF)."""
 
@@ -81,15 +69,15 @@ class CRNN(nn.Module):
         super().__init__()
         self.config, self.dim = config, dim
         H, P, F_ = config.hidden, config.projection, config.fc
-        self.w_g = _glorot(dim + H, 2 * H, generator)
+        self.w_g = glorot(dim + H, 2 * H, generator)
         self.b_g = nn.Parameter(torch.ones(2 * H))  # TF: gate bias 1.0 (start by keeping h)
-        self.w_c = _glorot(dim + H, H, generator)
+        self.w_c = glorot(dim + H, H, generator)
         self.b_c = nn.Parameter(torch.zeros(H))
-        self.w_p = _glorot(H, P, generator)
+        self.w_p = glorot(H, P, generator)
         self.b_p = nn.Parameter(torch.zeros(P))
-        self.w_1 = _glorot(P, F_, generator)
+        self.w_1 = glorot(P, F_, generator)
         self.b_1 = nn.Parameter(torch.zeros(F_))
-        self.w_2 = _glorot(F_, dim, generator)
+        self.w_2 = glorot(F_, dim, generator)
         self.b_2 = nn.Parameter(torch.zeros(dim))
 
     def step(self, x: torch.Tensor, h: torch.Tensor,
@@ -139,22 +127,23 @@ class CRNN(nn.Module):
         last ``t_out`` frames are the targets and frame S - 1 the seed. Rows of one draw of
         dropout masks: the teacher-forced pass first, then the free-running one.
         ``lockstep`` runs both passes as one batch with the hand-written backward
-        (crnn_backprop.py); False: two autograd rollouts, the reference it is tested against."""
-        from .crnn_backprop import LockstepRollout
+        (gru_rollout.py); False: two autograd rollouts, the reference it is tested against."""
         c = self.config
         seed, target = window[:, -t_out - 1], window[:, -t_out:]
-        forced_in = window[:, -t_out - 1 : -1] if c.alpha else window[:0, :t_out]
-        free_seed = seed if c.beta else seed[:0]
-        n = forced_in.shape[0]
-        keep = self.draw_keep(n + free_seed.shape[0], t_out, generator)
+        given_in = window[:, -t_out - 1 : -1]  # the ground truth before each target, from the seed
+        rows = [(given_in, t_out)] * bool(c.alpha) + [(given_in, 1)] * bool(c.beta)
+        n = len(window) if c.alpha else 0
+        keep = self.draw_keep(len(window) * len(rows), t_out, generator)
         if lockstep:
-            out = LockstepRollout.apply(forced_in, free_seed, keep, self.w_g, self.b_g, self.w_c,
-                                        self.b_c, self.w_p, self.b_p, self.w_1, self.b_1,
-                                        self.w_2, self.b_2).transpose(0, 1)
+            inputs = torch.cat([r for r, _ in rows])
+            given = tuple(g for r, g in rows for _ in range(len(r)))
+            out = GRURollout.apply(inputs, given, keep, DECODER, self.w_g, self.b_g, self.w_c,
+                                   self.b_c, self.w_p, self.b_p, self.w_1, self.b_1, self.w_2,
+                                   self.b_2).transpose(0, 1)
             forced, free = out[:n], out[n:]
         else:
-            forced = self.rollout(seed, t_out, forced_in, keep[:, :n]) if c.alpha else None
-            free = self.rollout(free_seed, t_out, keep=keep[:, n:]) if c.beta else None
+            forced = self.rollout(seed, t_out, given_in, keep[:, :n]) if c.alpha else None
+            free = self.rollout(seed, t_out, keep=keep[:, n:]) if c.beta else None
         loss = c.l2 * self.l2_term()
         self.terms = {}  # the unweighted MSEs, for the training log (engine.py)
         if c.alpha:

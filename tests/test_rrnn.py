@@ -1,0 +1,55 @@
+"""RRNN (Martinez et al.): size, the tied encoder-decoder rollout, and the training rollout's
+hand-written backward against autograd."""
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+import torch
+
+from skelrepro.models.gru_rollout import tf_gru_cell
+from skelrepro.models.rrnn import VARIANTS, RRNN, RRNNConfig, parameter_count
+
+SMALL = RRNNConfig(hidden=16)
+
+
+def test_size():
+    assert parameter_count(RRNNConfig(), 54) == 3_374_135  # 55 inputs (pose + code), GRU-1024
+    assert sum(p.numel() for p in RRNN(RRNNConfig(), 54).parameters()) == 3_374_135
+    assert parameter_count(VARIANTS["rrnn_no_one_hot"], 54) == sum(
+        p.numel() for p in RRNN(VARIANTS["rrnn_no_one_hot"], 54).parameters())
+
+
+@torch.no_grad()
+def test_the_encoder_reads_all_but_the_last_observed_frame_and_the_decoder_feeds_back():
+    model = RRNN(SMALL, 3, torch.Generator().manual_seed(0)).double()
+    obs = torch.randn(2, 6, 3, dtype=torch.float64)
+    code = torch.ones(2, 1, dtype=torch.float64)
+    h = torch.zeros(2, 16, dtype=torch.float64)
+    for t in range(5):
+        h = tf_gru_cell(torch.cat([obs[:, t], code], -1), h, model.w_g, model.b_g, model.w_c, model.b_c)
+    x = torch.cat([obs[:, 5], code], -1)
+    expected = []
+    for _ in range(4):
+        h = tf_gru_cell(x, h, model.w_g, model.b_g, model.w_c, model.b_c)
+        x = x + h @ model.w_o + model.b_o
+        expected.append(x)
+    torch.testing.assert_close(model.rollout(obs, 4), torch.stack(expected, 1))
+    assert model.predict(obs, 4).shape == (2, 4, 3)  # the code column is not a pose dim
+
+
+@pytest.mark.parametrize("one_hot", [1, 0])
+def test_training_rollout_matches_autograd(one_hot):
+    model = RRNN(dataclasses.replace(SMALL, one_hot=one_hot), 4, torch.Generator().manual_seed(1)).double()
+    window = torch.randn(3, 8 + 5, 4, generator=torch.Generator().manual_seed(2), dtype=torch.float64)
+    grads = []
+    for fast in (True, False):
+        model.zero_grad()
+        loss = model.loss(window, 5, fast=fast)
+        loss.backward()
+        grads.append((loss.item(), {n: p.grad.clone() for n, p in model.named_parameters()}))
+    (fast_loss, fast), (ref_loss, ref) = grads
+    assert fast_loss == pytest.approx(ref_loss, rel=1e-12)
+    for name in ref:
+        assert ref[name].abs().max() > 0, name
+        torch.testing.assert_close(fast[name], ref[name], rtol=1e-10, atol=1e-12, msg=name)
