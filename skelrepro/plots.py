@@ -344,3 +344,28 @@ def plot_merge_weights(weights: pd.DataFrame, title: str = "") -> plt.Figure:
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
     return fig
+
+
+def plot_cells(cells: pd.DataFrame, title: str = "") -> plt.Figure:
+    """Ours against the paper's number for every published cell, one point per cell,
+    coloured by method (``group``), one panel per dataset; on the diagonal we reproduce
+    the paper."""
+    datasets = list(dict.fromkeys(cells["dataset"])) or ["h36m"]
+    colours = {g: f"C{i % 10}" for i, g in enumerate(dict.fromkeys(cells["group"]))}
+    fig, axes = plt.subplots(1, len(datasets), figsize=(4.6 * len(datasets), 4.2), squeeze=False)
+    for ax, dataset in zip(axes[0], datasets):
+        sel = cells[cells.dataset == dataset]
+        for group, grp in sel.groupby("group", sort=False):
+            ax.scatter(grp.paper, grp.value, s=14, alpha=0.75, label=group, color=colours[group])
+        both = pd.concat([sel.paper, sel.value]) if len(sel) else pd.Series([0.0, 1.0])
+        lo, hi = float(both.min()) * 0.9, float(both.max()) * 1.05
+        ax.plot([lo, hi], [lo, hi], color="gray", lw=1, ls="--")
+        ax.set_xlim(lo, hi)
+        ax.set_ylim(lo, hi)
+        ax.set_title(dataset)
+        ax.set_xlabel("paper")
+        ax.set_ylabel("ours")
+        ax.legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig

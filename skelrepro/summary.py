@@ -1,0 +1,95 @@
+"""Notebook 06: every paper table in one place, from the tables the other notebooks wrote.
+
+It trains and evaluates nothing: it reads ``<out_dir>/tables/*.csv``, so it shows what the
+last regeneration produced (a table not yet regenerated is listed as missing). A *cell* is
+one number the paper prints that we have measured on the same protocol (srnn8 on the real
+data): an action's value, or a published average.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+# paper table -> the result tables that hold its rows (notebooks 02-05)
+SOURCES = {
+    "Table 1(a)": ("table1a", "table1a_skeltnet"),
+    "Table 1(b)": ("table1b", "table1b_skeltnet"),
+    "Table 2": ("table2", "table2_skeltnet"),
+    "Table 3": ("table3",),
+    "Table 4": ("table4",),
+    "Table 5": ("table5",),
+    "Table 6": ("table6",),
+}
+CLOSE = 0.05  # "within" threshold of the verdicts, in radians
+# the figure colours a cell by its method; the ablation tables' rows are variants of one
+GROUPS = {"Table 3": "SkelNet variants (Table 3)", "Table 6": "Skel-TNet ablations (Table 6)"}
+
+
+def load(out_dir: str | Path) -> tuple[dict[str, pd.DataFrame], list[str]]:
+    """paper table -> its rows from every result table that exists; and the missing ones."""
+    folder = Path(out_dir) / "tables"
+    found, missing = {}, []
+    for table, names in SOURCES.items():
+        frames = []
+        for name in names:
+            path = folder / f"{name}.csv"
+            if path.is_file():
+                frames.append(pd.read_csv(path).assign(source=name))
+            else:
+                missing.append(name)
+        if frames:
+            found[table] = pd.concat(frames, ignore_index=True)
+    return found, missing
+
+
+def cells(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Every measured number with a published counterpart (one row each, tidy). The
+    standard deviation over actions is not a cell (it is not a result)."""
+    out = []
+    for table, df in tables.items():
+        sel = df[df["paper"].notna() & df["value"].notna() & (df["action"] != "std")]
+        group = GROUPS.get(table)
+        out.append(sel.assign(table=table, group=group if group else sel["method"]))
+    if not out:
+        return pd.DataFrame(columns=["table", "dataset", "method", "group", "action", "metric", "value",
+                                     "paper", "delta"])
+    keep = ["table", "dataset", "method", "group", "action", "metric", "value", "paper", "delta", "source"]
+    return pd.concat(out, ignore_index=True)[keep].drop_duplicates(["table", "dataset", "method", "action", "metric"])
+
+
+def verdicts(c: pd.DataFrame) -> pd.DataFrame:
+    """Per table, dataset and method: how many cells, mean |ours - paper|, the share within
+    CLOSE, and the mean signed difference (> 0: ours is worse)."""
+    if c.empty:
+        return pd.DataFrame()
+    g = c.assign(abs_delta=c["delta"].abs(), close=c["delta"].abs() <= CLOSE)
+    return g.groupby(["table", "dataset", "method"], sort=False).agg(
+        cells=("delta", "size"), mean_abs_delta=("abs_delta", "mean"),
+        within=("close", "mean"), mean_delta=("delta", "mean")).reset_index()
+
+
+def verdict_text(c: pd.DataFrame) -> str:
+    """One line per table and dataset over all its cells: how close, and on which side."""
+    if c.empty:
+        return "No table with published numbers has been regenerated yet."
+    lines = []
+    for (table, dataset), grp in c.groupby(["table", "dataset"], sort=False):
+        d = grp["delta"]
+        lines.append(f"- {table}, {dataset}: {len(d)} cells over {grp['method'].nunique()} rows; "
+                     f"mean |ours - paper| {d.abs().mean():.3f}; {(d.abs() <= CLOSE).mean():.0%} "
+                     f"within {CLOSE}; ours above the paper in {(d > 0).sum()} of {len(d)}.")
+    return "\n".join(lines)
+
+
+def paper_layout(df: pd.DataFrame, dataset: str, protocol: str = "srnn8") -> pd.DataFrame:
+    """A table as the paper prints it: methods as rows, (metric, action) as columns, ours
+    and the paper's number in each cell as 'ours (paper)'."""
+    sel = df[(df["dataset"] == dataset) & (df["protocol"] == protocol)]
+    text = [(f"{v:.3f}" if np.isfinite(v) else "–") + (f" ({p:.2f})" if np.isfinite(p) else "")
+            for v, p in zip(sel["value"].astype(float), sel["paper"].astype(float))]
+    sel = sel.assign(cell=text)
+    wide = sel.pivot_table(index="method", columns=["metric", "action"], values="cell",
+                           aggfunc="first", sort=False)
+    return wide.fillna("")

@@ -1,0 +1,29 @@
+"""The summary reads what the notebooks wrote: cells with a published counterpart only."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from skelrepro import summary
+
+
+def test_cells_and_layout(tmp_path):
+    rows = [dict(dataset="h36m", protocol="srnn8", method="SkelNet (ours)", action=a, metric="MoF25",
+                 value=v, paper=p, delta=v - p if p == p else np.nan)
+            for a, v, p in (("walking", 0.75, 0.69), ("eating", 0.70, np.nan), ("average", 0.72, 0.70),
+                            ("std", 0.03, 0.3))]
+    rows.append(dict(dataset="h36m", protocol="win256", method="SkelNet (ours)", action="walking",
+                     metric="MoF25", value=0.8, paper=np.nan, delta=np.nan))
+    (tmp_path / "tables").mkdir()
+    pd.DataFrame(rows).to_csv(tmp_path / "tables" / "table1a.csv", index=False)
+    found, missing = summary.load(tmp_path)
+    assert list(found) == ["Table 1(a)"] and "table1b" in missing and "table1a" not in missing
+    c = summary.cells(found)
+    assert sorted(c.action) == ["average", "walking"]  # no std, no cell without a paper number
+    v = summary.verdicts(c)
+    assert v.loc[0, "cells"] == 2 and abs(v.loc[0, "mean_abs_delta"] - 0.04) < 1e-12
+    assert v.loc[0, "within"] == 1.0
+    layout = summary.paper_layout(found["Table 1(a)"], "h36m")
+    assert layout.loc["SkelNet (ours)", ("MoF25", "walking")] == "0.750 (0.69)"
+    assert layout.loc["SkelNet (ours)", ("MoF25", "eating")] == "0.700"
+    assert "ours above the paper in 2 of 2" in summary.verdict_text(c)
