@@ -19,8 +19,8 @@ from .baselines import zero_velocity
 from .context import Context
 from .evaluation import evaluate
 from .nearest import grid_means
-from .experiments import (column_cut_table, cmu_per_action_actions, eval_data, evaluate_runs,
-                          nearest_table, zero_velocity_rows)
+from .experiments import (NEAREST, column_cut_table, cmu_per_action_actions, eval_data,
+                          evaluate_runs, nearest_table, zero_velocity_rows)
 from .paper import lookup
 from .plan import CMU_GAP, CMU_GAP_PER_ACTION, CMU_GAP_REFERENCE, LONG, cmu_gap_runs
 from .protocol import TRAINING, VALIDATION, split_windows
@@ -175,8 +175,6 @@ def diagnostic_summary(diag: pd.DataFrame) -> pd.DataFrame:
         average=("value", "mean"), mean_abs_to_paper=("|ours - paper|", "mean"),
         iteration=("iteration", "first")).reset_index()
 
-
-NEAREST = "nearest neighbour (ours)"
 
 
 def nearest_reference(ctx: Context) -> tuple[pd.DataFrame, pd.DataFrame]:

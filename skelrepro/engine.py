@@ -29,7 +29,7 @@ from .protocol import TrainSampler
 from .runs import POOLED, RunConfig, cache_root, load_for_run, run_dir, run_seed, snapshot_path
 
 
-def build(run: RunConfig, data_id: str = "", generator: torch.Generator | None = None,
+def build(run: RunConfig, data_id: str = "", *, generator: torch.Generator | None = None,
           device: str = "cpu", cache: Path | None = None) -> nn.Module:
     """The untrained model of ``run`` on the dataset's dims (SkelNet: a stack of one). A
     Merging network reads its upstream runs' snapshots (frozen), so it needs ``data_id``."""
@@ -42,9 +42,15 @@ def build(run: RunConfig, data_id: str = "", generator: torch.Generator | None =
         return RRNN(run.model, dim, generator)
     if run.family == "merging":
         families = tuple(u.run.family for u in run.upstream)
-        if families != run.model.inputs or any(u.run.t_out != run.t_out for u in run.upstream):
-            raise ValueError(f"{run.label()}: merges {', '.join(run.model.inputs)} models at "
-                             f"T={run.t_out}; its upstream runs are {', '.join(families) or 'none'}")
+        if families != run.model.inputs:
+            raise ValueError(f"{run.label()}: merges {', '.join(run.model.inputs)} models; its "
+                             f"upstream runs are {', '.join(families) or 'none'}")
+        # the predictions are merged in normalized space: same data, same statistics, same horizon
+        same = ("dataset", "action", "t_out", "stats", "holdout", "train_rates")
+        for u in run.upstream:
+            if differ := [f for f in same if getattr(u.run, f) != getattr(run, f)]:
+                raise ValueError(f"{run.label()}: upstream run {u.run.label()} differs in "
+                                 f"{', '.join(differ)}")
         upstream = tuple(forecast(load_snapshot(u.run, data_id, u.iteration, device, cache))
                          for u in run.upstream)
         return Merging(run.model, run.t_out, dim, generator, upstream)
@@ -102,8 +108,8 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
     sampler = TrainSampler(data, None if run.action == POOLED else run.action, run.t_out,
                            seed=run_seed(run, data_id, 0), source_len=run.model.observed)
     # streams: 0 the sampler, 1 dropout (SkelNet: its input noise), 2 the initial weights
-    model = build(run, data_id, torch.Generator().manual_seed(run_seed(run, data_id, 2)),
-                  device, cache).to(device)
+    model = build(run, data_id, generator=torch.Generator().manual_seed(run_seed(run, data_id, 2)),
+                  device=device, cache=cache).to(device)
     dropout = torch.Generator(device=device).manual_seed(run_seed(run, data_id, 1))
     optimizer, schedule = model.configure_optimizer()
     start, log = 0, []

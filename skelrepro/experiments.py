@@ -241,7 +241,7 @@ def export_predictions(evals: dict, out_dir: str | Path, table: str,
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for (run, action), ev in evals.items():
-        tag = "" if method or method_of(run) == METHOD else "_per_action"
+        tag = "" if (method or method_of(run) == METHOD) else "_per_action"
         method_name = method or method_of(run)
         path = folder / f"{run.dataset}_{action}{tag}.npz"
         np.savez_compressed(

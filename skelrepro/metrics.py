@@ -24,8 +24,8 @@ def horizon_frame(ms: int) -> int:
 def expmap_to_rotmat(r: np.ndarray, eps_mode: str = "add") -> np.ndarray:
     """Rodrigues' formula: (..., 3) exp-maps -> (..., 3, 3) rotation matrices,
     R = I + sin(theta) K + (1 - cos(theta)) K^2 with K the cross-product matrix of the axis,
-    written out entry by entry (K^2 = a a^T - |a|^2 I): the same numbers as the matrix form
-    to the last bit or two, at half the cost (the metric is most of an evaluation's time).
+    written out entry by entry (K^2 = a a^T - |a|^2 I): the matrix form's numbers to within
+    2e-16, ~1.7x faster (benchmarks/metric_speed.py; the metric is most of an evaluation).
 
     ``eps_mode`` "add" divides by theta + eps (Martinez); "max" by max(theta, eps) (CSS).
     """

@@ -170,7 +170,6 @@ def skeltnet_runs(avail: dict[str, list[str]], seed: int, profile: Profile) -> d
     evaluable H3.6M action (one model each, as the official drivers train) and on pooled
     CMU (SkelNet's CMU regime), at each of the profile's Skel-TNet horizons. A merging run's
     upstream are the spatial and C-RNN runs of its window, at their budgets."""
-    budgets = {"skelnet": profile.iterations, "crnn": profile.crnn_iterations}
     targets = [("h36m", a) for a in avail.get("h36m", [])]
     targets += [("cmu", POOLED)] if avail.get("cmu") else []
     out: dict[tuple, RunConfig] = {}
@@ -179,7 +178,7 @@ def skeltnet_runs(avail: dict[str, list[str]], seed: int, profile: Profile) -> d
             base = headline_run(dataset, action, t_out, seed)
             for label, (family, variant, inputs) in SKELTNET.items():
                 upstream = tuple(Upstream(out[(u, dataset, action, t_out)],
-                                          budgets[SKELTNET[u][0]]) for u in inputs or ())
+                                          profile.budget(SKELTNET[u][0])) for u in inputs or ())
                 out[(label, dataset, action, t_out)] = dataclasses.replace(
                     base, family=family, variant=variant, upstream=upstream)
     return out
@@ -251,13 +250,11 @@ def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
                                profile.crnn_curve))
         elif table == "skeltnet":
             runs = skeltnet_runs(avail, seed[0], profile)
-            for family, iterations in (("skelnet", profile.iterations),
-                                       ("crnn", profile.crnn_iterations),
-                                       ("merging", profile.merging_iterations)):
+            for family in ("skelnet", "crnn", "merging"):  # the Merging networks read the others
                 mine = tuple(r for r in runs.values() if r.family == family)
                 if mine:
                     snaps = headline_snapshots(profile) if family == "skelnet" else ()
-                    out.append(Job(table, mine, iterations, snaps))
+                    out.append(Job(table, mine, profile.budget(family), snaps))
         elif table == "table4_variance":
             snaps = tuple(s for s in profile.study_snapshots if s < profile.second_reading_iterations)
             out.append(Job(table, tuple(robustness_runs(avail, seed, ("variance",))),

@@ -42,6 +42,11 @@ class Profile:
     merging_iterations: int = merging.ITERATIONS
     skeltnet_horizons: tuple[int, ...] = (10, 25)
 
+    def budget(self, family: str) -> int:
+        """The iterations a run of ``family`` reports (SkelNet: the headline budget)."""
+        return {"skelnet": self.iterations, "crnn": self.crnn_iterations,
+                "merging": self.merging_iterations}[family]
+
 
 # The CMU gap (notebook 07, 16 runs on our copy: 6 pooled, 2 x 5 per action). The paper
 # profile reads it at 30k, where whether the error still falls is one of its questions; the

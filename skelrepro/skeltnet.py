@@ -17,8 +17,8 @@ import torch
 from .baselines import zero_velocity
 from .context import Context
 from .evaluation import evaluate
-from .experiments import (METHOD, SHORT_METRICS, LONG_METRICS, TABLE2_METRICS, eval_data,
-                          export_predictions, run_actions, run_eval_data, run_predictor)
+from .experiments import (METHOD, SHORT_METRICS, LONG_METRICS, TABLE2_METRICS, export_predictions,
+                          run_actions, run_eval_data, run_predictor, zero_velocity_rows)
 from .plan import CRNN_CURVE_RUN, SHORT, TABLE2_ACTIONS, skeltnet_runs
 from .protocol import TRAINING, VALIDATION
 from .runs import POOLED, RunConfig, run_dir, snapshot_path
@@ -36,8 +36,7 @@ JOINTLY_NOTE = ("not reproduced: the paper does not say which parts are frozen w
 
 
 def budget(ctx: Context, run: RunConfig) -> int:
-    return {"skelnet": ctx.profile.iterations, "crnn": ctx.profile.crnn_iterations,
-            "merging": ctx.profile.merging_iterations}[run.family]
+    return ctx.profile.budget(run.family)
 
 
 def budget_note(ctx: Context) -> str:
@@ -81,9 +80,7 @@ def _rows(ctx: Context, evals: dict, protocol: str, labels: tuple[str, ...], t_o
                                  len(ev.windows), metrics, note=budget_note(ctx))
     for dataset, action in dict.fromkeys((d, a) for (_, d, a, t) in evals if t == t_out):
         if actions is None or action in actions:
-            ev = evaluate(eval_data(dataset, ctx.root, action), action, protocol, t_out, zero_velocity)
-            rows += summary_rows(dataset, protocol, "zero-velocity", action, ev.summary(), t_out,
-                                 len(ev.windows), metrics)
+            rows += zero_velocity_rows(dataset, ctx.root, action, protocol, t_out, metrics)
     return rows
 
 
@@ -113,8 +110,9 @@ def table5(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
     labels = ("SkelNet", "C-RNN", "C-RNN (sampling-based loss)")
     rows = [r for protocol, ev in evals.items()
             for r in _rows(ctx, ev, protocol, labels, SHORT, ("MoF10",))]
+    # the paper prints three actions per dataset and its average over all of them
     return attach_paper(with_aggregates(rows), "table5", {OURS[k]: k for k in labels},
-                        real_data=not ctx.synthetic)
+                        real_data=not ctx.synthetic, published_averages=True)
 
 
 def table6(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:

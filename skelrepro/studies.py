@@ -97,7 +97,8 @@ CLAIMS = {
 
 
 def paired_difference(better: dict, worse: dict, n_boot: int = 2000, seed: int = 0) -> dict:
-    """Mean over actions of (worse - better) long-term MoF, compared window by window.
+    """Mean over actions of (worse - better) MoF (at the evaluations' horizon), compared
+    window by window.
 
     ``better``/``worse``: {(dataset, action): Evaluation} on the same windows. The 95%
     interval resamples each action's windows with replacement (paired: the same windows

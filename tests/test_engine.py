@@ -45,7 +45,7 @@ def test_a_killed_crnn_run_resumes_to_the_same_weights(synthetic_root, tmp_path)
     log = pd.read_csv(whole / "runs" / CRNN_RUN.key(did) / "log.csv")
     assert list(log.columns) == ["iteration", "loss", "mse_forced", "mse_free"]  # both terms logged
     assert (log.loss > 0.1 * log.mse_free + log.mse_forced).all()  # plus the L2 term
-    init = ex.engine.build(CRNN_RUN, torch.Generator().manual_seed(run_seed(CRNN_RUN, did, 2)))
+    init = ex.engine.build(CRNN_RUN, did, generator=torch.Generator().manual_seed(run_seed(CRNN_RUN, did, 2)))
     assert not torch.equal(a["w_g"], init.w_g)  # it trained
 
 
@@ -71,7 +71,7 @@ def test_family_enters_the_key_and_variants_are_checked():
     with pytest.raises(ValueError, match="unknown crnn variant 'skelnet'"):
         RunConfig("h36m", "walking", 10, family="crnn").model
     with pytest.raises(ValueError, match="unknown model family"):
-        RunConfig("h36m", "walking", 10, family="rrnn").model
+        RunConfig("h36m", "walking", 10, family="css").model
     with pytest.raises(ValueError, match="noise"):
         train_run(dataclasses.replace(CRNN_RUN, noise_std=0.1), ".", "d", 1)
     with pytest.raises(ValueError, match="sets only batch_size"):  # SkelNet's SGD would be ignored
@@ -109,8 +109,13 @@ def test_merging_trains_on_its_frozen_upstream_snapshots(synthetic_root, tmp_pat
 def test_upstream_runs_and_their_iterations_enter_the_key():
     assert _merging_run(3).key("d") != _merging_run(4).key("d")
     other = dataclasses.replace(_merging_run(3), upstream=_merging_run(3).upstream[:1])
-    with pytest.raises(ValueError, match="merges skelnet, crnn models at T=10; its upstream runs are skelnet"):
+    with pytest.raises(ValueError, match="merges skelnet, crnn models; its upstream runs are skelnet"):
         ex.engine.build(other, "d")
+    spatial, temporal = _merging_run(3).upstream
+    elsewhere = dataclasses.replace(_merging_run(3), upstream=(
+        spatial, Upstream(dataclasses.replace(temporal.run, action="eating"), 3)))
+    with pytest.raises(ValueError, match="differs in action"):
+        ex.engine.build(elsewhere, "d")
     assert "on long_prior@3 + crnn@3" in _merging_run(3).label()
 
 

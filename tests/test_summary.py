@@ -22,7 +22,7 @@ def test_cells_and_layout(tmp_path):
     assert sorted(c.action) == ["average", "walking"]  # no std, no cell without a paper number
     v = summary.verdicts(c)
     assert v.loc[0, "cells"] == 2 and abs(v.loc[0, "mean_abs_delta"] - 0.04) < 1e-12
-    assert v.loc[0, "within"] == 1.0
+    assert v.loc[0, "within"] == 0.5  # 0.06 is not within 0.05, 0.02 is
     layout = summary.paper_layout(found["Table 1(a)"], "h36m")
     assert layout.loc["SkelNet (ours)", ("MoF25", "walking")] == "0.750 (0.69)"
     assert layout.loc["SkelNet (ours)", ("MoF25", "eating")] == "0.700"

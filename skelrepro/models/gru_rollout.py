@@ -21,7 +21,8 @@ weights. Here
 - the backward multiplies by transposed weights copied once (a transposed view is slower).
 
 ``tests/test_crnn.py`` and ``tests/test_rrnn.py`` check outputs and every gradient against
-autograd (the models' reference rollouts) in float64.
+autograd (the models' reference rollouts) in float64. (One difference of no consequence:
+where an LReLU input is exactly 0, its slope here is the mean of the two, not autograd's.)
 """
 from __future__ import annotations
 
@@ -131,8 +132,9 @@ class GRURollout(torch.autograd.Function):
                 if layer.lrelu is not None:  # LReLU' from the output's sign (1 or the slope)
                     mid, half = (1 + layer.lrelu) / 2, (1 - layer.lrelu) / 2
                     gi.mul_(torch.sign(a).mul_(half).add_(mid))
-                g = gi @ wT[i]
-            dh = g.add_(carry_h)
+                # (the state's gradient from the next step enters with the first layer's)
+                g = torch.addmm(carry_h, gi, wT[i]) if i == 0 else gi @ wT[i]
+            dh = g
             h_prev, c = gx[t, :, D:], cand[t]
             r, u = gates[t, :, :H], gates[t, :, H:]
             torch.mul(dh * (1 - u), 1 - c * c, out=g_c[t])  # h = u * h_prev + (1 - u) * c

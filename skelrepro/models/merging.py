@@ -57,8 +57,8 @@ VARIANTS: dict[str, MergingConfig] = {
     "merging_without_s": MergingConfig(inputs=("crnn",)),  # Table 6: C-RNN only
 }
 
-# a frozen upstream model: observed frames (B, S, D) -> (B, T, D), normalized, no gradient
-Upstream = Callable[[torch.Tensor, int], torch.Tensor]
+# a frozen upstream model's forecast: observed frames (B, S, D) -> (B, T, D), normalized
+Forecast = Callable[[torch.Tensor, int], torch.Tensor]
 
 
 class Merging(nn.Module):
@@ -67,7 +67,7 @@ class Merging(nn.Module):
     frames; the merge itself (``forward``) takes the predictions."""
 
     def __init__(self, config: MergingConfig, t_out: int, dim: int,
-                 generator: torch.Generator | None = None, upstream: tuple[Upstream, ...] = ()):
+                 generator: torch.Generator | None = None, upstream: tuple[Forecast, ...] = ()):
         super().__init__()
         if upstream and len(upstream) != len(config.inputs):
             raise ValueError(f"the Merging network merges {len(config.inputs)} models "
