@@ -86,7 +86,7 @@ def test_dropout_masks_only_in_training_keep_half_and_are_unbiased():
 
 
 @pytest.mark.parametrize("alpha, beta", [(1.0, 0.1), (0.0, 1.0), (1.0, 0.0)])
-def test_lockstep_backward_matches_autograd(alpha, beta):
+def test_lockstep_backward_matches_autograd(alpha, beta, same_gradients):
     """The hand-written two-pass rollout: same loss and same gradient of every weight as
     two autograd rollouts with the same dropout masks (float64, training mode)."""
     config = CRNNConfig(hidden=16, projection=12, fc=8, alpha=alpha, beta=beta)
@@ -95,17 +95,8 @@ def test_lockstep_backward_matches_autograd(alpha, beta):
         for p in model.parameters():
             p.add_(0.1 * torch.randn(p.shape, generator=torch.Generator().manual_seed(p.numel()), dtype=p.dtype))
     window = torch.randn(3, 10 + 7, 5, generator=torch.Generator().manual_seed(6), dtype=torch.float64)
-    grads = []
-    for lockstep in (True, False):
-        model.zero_grad()
-        loss = model.loss(window, 7, torch.Generator().manual_seed(7), lockstep=lockstep)
-        loss.backward()
-        grads.append((loss.item(), {n: p.grad.clone() for n, p in model.named_parameters()}))
-    (fast_loss, fast), (ref_loss, ref) = grads
-    assert fast_loss == pytest.approx(ref_loss, rel=1e-12)
-    for name in ref:
-        assert ref[name].abs().max() > 0, name
-        torch.testing.assert_close(fast[name], ref[name], rtol=1e-10, atol=1e-12, msg=name)
+    same_gradients(model, lambda: model.loss(window, 7, torch.Generator().manual_seed(7)),
+                   lambda: model.loss(window, 7, torch.Generator().manual_seed(7), lockstep=False))
 
 
 def test_optimizer_and_schedule():

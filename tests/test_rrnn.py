@@ -39,17 +39,7 @@ def test_the_encoder_reads_all_but_the_last_observed_frame_and_the_decoder_feeds
 
 
 @pytest.mark.parametrize("one_hot", [1, 0])
-def test_training_rollout_matches_autograd(one_hot):
+def test_training_rollout_matches_autograd(one_hot, same_gradients):
     model = RRNN(dataclasses.replace(SMALL, one_hot=one_hot), 4, torch.Generator().manual_seed(1)).double()
     window = torch.randn(3, 8 + 5, 4, generator=torch.Generator().manual_seed(2), dtype=torch.float64)
-    grads = []
-    for fast in (True, False):
-        model.zero_grad()
-        loss = model.loss(window, 5, fast=fast)
-        loss.backward()
-        grads.append((loss.item(), {n: p.grad.clone() for n, p in model.named_parameters()}))
-    (fast_loss, fast), (ref_loss, ref) = grads
-    assert fast_loss == pytest.approx(ref_loss, rel=1e-12)
-    for name in ref:
-        assert ref[name].abs().max() > 0, name
-        torch.testing.assert_close(fast[name], ref[name], rtol=1e-10, atol=1e-12, msg=name)
+    same_gradients(model, lambda: model.loss(window, 5), lambda: model.loss(window, 5, fast=False))
