@@ -22,7 +22,8 @@ from .nearest import grid_means
 from .experiments import (NEAREST, column_cut_table, cmu_per_action_actions, eval_data,
                           evaluate_runs, nearest_table, zero_velocity_rows)
 from .paper import lookup
-from .plan import CMU_GAP, CMU_GAP_PER_ACTION, CMU_GAP_REFERENCE, LONG, cmu_gap_runs
+from .plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION, CMU_GAP_REFERENCE, COMBINED,
+                   COMBINED_PER_ACTION, LONG, cmu_gap_runs)
 from .protocol import TRAINING, VALIDATION, split_windows
 from .runs import TrainConfig
 from .studies import paired_difference
@@ -88,6 +89,10 @@ def configuration_table() -> pd.DataFrame:
             for label, kw in CMU_GAP.items()]
     rows += [{"configuration": label, "model": "one model per action",
               "change": f"{stats} normalization statistics"} for label, stats in CMU_GAP_PER_ACTION.items()]
+    both = _changes(CMU_GAP_COMBINED)
+    rows += [{"configuration": COMBINED, "model": "one pooled model", "change": both},
+             {"configuration": COMBINED_PER_ACTION, "model": "one model per action",
+              "change": f"{both}, pooled normalization statistics"}]
     return pd.DataFrame(rows)
 
 

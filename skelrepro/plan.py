@@ -59,6 +59,12 @@ CMU_GAP = {
 # ... and one model per action instead of the pooled one, with either statistics
 CMU_GAP_PER_ACTION = {"per action": "per_action", "per action, pooled statistics": "pooled"}
 CMU_GAP_REFERENCE = "headline regime"
+# Second round: every change the first round's validation verdicts supported at the cpu
+# budget (no act./dropout after the shared layer, L2 0.0001, lr 0.02, and one model per
+# action with pooled statistics), all at once, pooled and per action
+CMU_GAP_COMBINED = {"variant": "no_final_act", "train": TrainConfig(l2=0.0001, lr=0.02)}
+COMBINED, COMBINED_PER_ACTION = ("supported changes together",
+                                 "supported changes together, per action, pooled statistics")
 
 
 # Notebook 04: the C-RNN whose validation curve sets the reduced C-RNN budgets (the
@@ -162,6 +168,9 @@ def cmu_gap_runs(avail: dict[str, list[str]], seed: int,
     for label, stats in CMU_GAP_PER_ACTION.items():
         out[label] = [RunConfig("cmu", a, LONG, stats=stats, seed=seed, holdout=True)
                       for a in per_action]
+    out[COMBINED] = [headline_run("cmu", POOLED, LONG, seed, holdout=True, **CMU_GAP_COMBINED)]
+    out[COMBINED_PER_ACTION] = [RunConfig("cmu", a, LONG, stats="pooled", seed=seed, holdout=True,
+                                          **CMU_GAP_COMBINED) for a in per_action]
     return out
 
 

@@ -4,7 +4,8 @@ import dataclasses
 import pytest
 
 from skelrepro.data.manifest import data_id
-from skelrepro.plan import (CMU_GAP, CMU_GAP_PER_ACTION, CMU_GAP_REFERENCE, NOISE_LEVELS, TABLES,
+from skelrepro.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION, CMU_GAP_REFERENCE, COMBINED,
+                            COMBINED_PER_ACTION, NOISE_LEVELS, TABLES,
                             cmu_gap_runs, jobs, noise_std, reading_iterations, skeltnet_runs)
 from skelrepro.profiles import PROFILES
 from skelrepro.runs import RunConfig
@@ -55,7 +56,7 @@ def test_a_snapshot_that_was_not_kept_is_an_error(synthetic_root, tmp_path):
 
 def test_cmu_gap_runs_hold_validation_out_and_change_one_thing_each():
     gap = cmu_gap_runs(AVAIL, 0, per_action=("running",))
-    assert list(gap) == [*CMU_GAP, *CMU_GAP_PER_ACTION]
+    assert list(gap) == [*CMU_GAP, *CMU_GAP_PER_ACTION, COMBINED, COMBINED_PER_ACTION]
     runs = [r for rs in gap.values() for r in rs]
     assert all(r.holdout and r.dataset == "cmu" and r.t_out == 25 for r in runs)
     assert len({r.key("d") for r in runs}) == len(runs)  # no two configurations share a run
@@ -63,6 +64,12 @@ def test_cmu_gap_runs_hold_validation_out_and_change_one_thing_each():
     for label, fields in CMU_GAP.items():
         assert gap[label] == [dataclasses.replace(reference, **fields)], label
     assert [r.action for r in gap["per action"]] == ["running"]
+    # the second round: every supported change at once, pooled and per action (pooled stats)
+    (together,) = gap[COMBINED]
+    assert together == dataclasses.replace(reference, **CMU_GAP_COMBINED)
+    assert together.variant == "no_final_act" and together.train.lr == 0.02 and together.train.l2 == 0.0001
+    assert [(r.action, r.stats, r.variant, r.train) for r in gap[COMBINED_PER_ACTION]] == [
+        ("running", "pooled", together.variant, together.train)]
     assert cmu_gap_runs({"h36m": ["walking"]}, 0, ()) == {}
     (job,) = jobs(("cmu_gap",), AVAIL, PROFILES["cpu"], ("running",))
     assert set(job.runs) == set(runs) and job.iterations == PROFILES["cpu"].gap_iterations
