@@ -181,7 +181,6 @@ def diagnostic_summary(diag: pd.DataFrame) -> pd.DataFrame:
         iteration=("iteration", "first")).reset_index()
 
 
-
 def nearest_reference(ctx: Context) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The model-free nearest-neighbour baseline (nearest.py) on every evaluable CMU action,
     long-term, beside zero-velocity and the paper's SkelNet on the test windows (a baseline,

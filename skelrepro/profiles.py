@@ -48,9 +48,9 @@ class Profile:
                 "merging": self.merging_iterations}[family]
 
 
-# The CMU gap (notebook 07, 16 runs on our copy: 6 pooled, 2 x 5 per action). The paper
+# The CMU gap (notebook 07, 22 runs on our copy: 7 pooled, 3 x 5 per action). The paper
 # profile reads it at 30k, where whether the error still falls is one of its questions; the
-# cpu profile at 10k (16 x 10k model-iterations: ~1 h on 2 cores without AMX at ~45 ms per
+# cpu profile at 10k (~1.2 h per 16 runs on 2 cores without AMX at ~45 ms per
 # model-iteration), snapshots of the same runs that the paper profile continues.
 GAP_SNAPSHOTS = (1_000, 2_000, 5_000, 10_000, 15_000, 20_000, 25_000)
 CPU_GAP_ITERATIONS = 10_000
