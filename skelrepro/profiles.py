@@ -58,8 +58,10 @@ CPU_GAP_ITERATIONS = 10_000
 # ~0.25-0.37 s on one core of this machine (no AMX: bf16 does not pay), so the official
 # 15,000 per action is ~1.3 h a run. The cpu profile trains the short-term models only, each
 # C-RNN for 1,000 iterations: provisional, from the first points of the convergence curve
-# (the walking C-RNN's validation MoF10 is 1.248 / 1.154 / 1.154 at 250 / 500 / 1,000);
-# notebook 04 shows the whole curve. ~24 C-RNNs x 1,000 x 0.3 s = 2 core-hours.
+# (the walking C-RNN's validation MoF10 is 1.248 / 1.154 / 1.154 / 1.090 at 250 / 500 /
+# 1,000 / 2,000: it falls again after the plateau, so 1,000 is likely short; revise it when
+# the curve reaches 15,000). Notebook 04 shows the whole curve. ~24 C-RNNs x 1,000 x 0.3 s
+# = 2 core-hours.
 CRNN_CURVE = (250, 500, 1_000, 2_000, 3_000, 4_000, 5_000, 7_500, 10_000, 12_500)
 CPU_CRNN_ITERATIONS = 1_000
 
