@@ -18,7 +18,7 @@ from .baselines import zero_velocity
 from .context import Context
 from .evaluation import evaluate
 from .experiments import (METHOD, SHORT_METRICS, LONG_METRICS, TABLE2_METRICS, export_predictions,
-                          run_actions, run_eval_data, run_predictor, zero_velocity_rows)
+                          run_actions, run_eval_data, run_predictor)
 from .plan import CRNN_CURVE_RUN, SHORT, TABLE2_ACTIONS, skeltnet_runs
 from .protocol import TRAINING, VALIDATION
 from .runs import POOLED, RunConfig, run_dir, snapshot_path
@@ -30,6 +30,9 @@ OURS = {"SkelNet": METHOD, "Skel-TNet": "Skel-TNet (ours)", "C-RNN": "C-RNN (our
         "spatial": "spatial SkelNet, long prior (ours)",
         "C-RNN (sampling-based loss)": "C-RNN, sampling-based loss (ours)",
         "w/o T": "w/o T (ours)", "w/o S": "w/o S (ours)", AVERAGE: "w/o M (ours)"}
+ZV = "zero-velocity"
+# our method names -> the paper's, for the tables that print Skel-TNet beside SkelNet
+BESIDE_SKELNET = {OURS["Skel-TNet"]: "Skel-TNet", METHOD: "SkelNet"}
 JOINTLY = ("trained jointly (1)", "trained jointly (2)")
 JOINTLY_NOTE = ("not reproduced: the paper does not say which parts are frozen when, for how "
                 "long or with which losses")
@@ -54,7 +57,8 @@ def _average(a, b):
 
 def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
     """(label, dataset, action, t_out) -> Evaluation of every component on ``protocol``,
-    the average "w/o M" included (a pooled CMU model is scored on every CMU action)."""
+    the average "w/o M" and zero-velocity included, each once (a pooled CMU model is scored
+    on every CMU action)."""
     runs = skeltnet_runs(ctx.avail, ctx.profile.seeds[0], ctx.profile)
     out, predictors = {}, {}
     for (label, dataset, action, t_out), run in runs.items():
@@ -68,19 +72,20 @@ def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
                 mean = _average(predictors[("spatial", dataset, action, t_out)],
                                 predictors[("C-RNN", dataset, action, t_out)])
                 out[(AVERAGE, dataset, target, t_out)] = evaluate(data, target, protocol, t_out, mean)
+                out[(ZV, dataset, target, t_out)] = evaluate(data, target, protocol, t_out, zero_velocity)
     return out
 
 
 def _rows(ctx: Context, evals: dict, protocol: str, labels: tuple[str, ...], t_out: int,
           metrics: tuple[str, ...], actions: tuple[str, ...] | None = None) -> list[dict]:
+    """Table rows of ``labels`` (ZV for zero-velocity) at ``t_out``, on ``actions`` or all."""
     rows = []
-    for (label, dataset, action, t), ev in evals.items():
-        if label in labels and t == t_out and (actions is None or action in actions):
-            rows += summary_rows(dataset, protocol, OURS[label], action, ev.summary(), t_out,
-                                 len(ev.windows), metrics, note=budget_note(ctx))
-    for dataset, action in dict.fromkeys((d, a) for (_, d, a, t) in evals if t == t_out):
-        if actions is None or action in actions:
-            rows += zero_velocity_rows(dataset, ctx.root, action, protocol, t_out, metrics)
+    for label in labels:  # in the order asked: a table's methods in the paper's row order
+        for (key, dataset, action, t), ev in evals.items():
+            if key == label and t == t_out and (actions is None or action in actions):
+                rows += summary_rows(dataset, protocol, OURS.get(label, label), action, ev.summary(),
+                                     t_out, len(ev.windows), metrics,
+                                     note="" if label == ZV else budget_note(ctx))
     return rows
 
 
@@ -89,19 +94,17 @@ def table1(ctx: Context, evals: dict[str, dict], t_out: int) -> pd.DataFrame:
     the paper, per action. ``evals``: protocol -> evaluations()."""
     metrics = SHORT_METRICS if t_out == SHORT else LONG_METRICS
     rows = [r for protocol, ev in evals.items()
-            for r in _rows(ctx, ev, protocol, ("Skel-TNet", "SkelNet"), t_out, metrics)]
+            for r in _rows(ctx, ev, protocol, ("Skel-TNet", "SkelNet", ZV), t_out, metrics)]
     table = "table1b" if t_out == SHORT else "table1a"
-    return attach_paper(with_aggregates(rows), table,
-                        {OURS["Skel-TNet"]: "Skel-TNet", METHOD: "SkelNet"}, real_data=not ctx.synthetic)
+    return attach_paper(with_aggregates(rows), table, BESIDE_SKELNET, real_data=not ctx.synthetic)
 
 
 def table2(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
     """Table 2: H3.6M Euler error at 80-400 ms on its three actions (the evaluable ones)."""
     rows = [r for protocol, ev in evals.items()
-            for r in _rows(ctx, ev, protocol, ("Skel-TNet", "SkelNet"), SHORT, TABLE2_METRICS,
+            for r in _rows(ctx, ev, protocol, ("Skel-TNet", "SkelNet", ZV), SHORT, TABLE2_METRICS,
                            TABLE2_ACTIONS) if r["dataset"] == "h36m"]
-    return attach_paper(pd.DataFrame(rows), "table2",
-                        {OURS["Skel-TNet"]: "Skel-TNet", METHOD: "SkelNet"}, real_data=not ctx.synthetic)
+    return attach_paper(pd.DataFrame(rows), "table2", BESIDE_SKELNET, real_data=not ctx.synthetic)
 
 
 def table5(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
@@ -109,7 +112,7 @@ def table5(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
     alone, each trained on its own, short-term, per action and averaged over every action."""
     labels = ("SkelNet", "C-RNN", "C-RNN (sampling-based loss)")
     rows = [r for protocol, ev in evals.items()
-            for r in _rows(ctx, ev, protocol, labels, SHORT, ("MoF10",))]
+            for r in _rows(ctx, ev, protocol, (*labels, ZV), SHORT, ("MoF10",))]
     # the paper prints three actions per dataset and its average over all of them
     return attach_paper(with_aggregates(rows), "table5", {OURS[k]: k for k in labels},
                         real_data=not ctx.synthetic, published_averages=True)
@@ -122,16 +125,13 @@ def table6(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
     rows = [r for protocol, ev in evals.items()
             for r in _rows(ctx, ev, protocol, labels, SHORT, ("MoF10",))]
     df = with_aggregates(rows)
-    df = df[df["action"].isin(["average", "std"]) & (df["method"] != "zero-velocity")]
+    df = df[df["action"].isin(["average", "std"])]
     datasets = list(dict.fromkeys(df["dataset"]))
     extra = [dict(dataset=d, protocol="srnn8", method=label, action="average", metric="MoF10",
                   value=np.nan, t_out=SHORT, n_windows=0, note=JOINTLY_NOTE)
              for d in datasets for label in JOINTLY]
-    df = pd.concat([df, pd.DataFrame(extra)], ignore_index=True)
-    order = [OURS[k] for k in labels] + list(JOINTLY)  # the paper's row order
-    df = df.sort_values("method", key=lambda m: m.map(order.index), kind="stable", ignore_index=True)
+    df = pd.concat([df, pd.DataFrame(extra)], ignore_index=True)  # rows in the paper's order
     names = {**{OURS[k]: k for k in labels}, **{k: k for k in JOINTLY}}
-    names[OURS["Skel-TNet"]] = "Skel-TNet"
     return attach_paper(df, "table6", names, real_data=not ctx.synthetic, published_averages=True)
 
 
