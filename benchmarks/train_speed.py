@@ -3,6 +3,7 @@
     python benchmarks/train_speed.py [--t-out 25] [--seconds 5]
     python benchmarks/train_speed.py --family crnn [--t-out 10]
     python benchmarks/train_speed.py --family rrnn [--t-out 10]
+    python benchmarks/train_speed.py --family css
 
 Compares (1 torch thread, batch 16, code widths 128-256-128, long-term rollout):
   naive      a textbook port (five nn.Sequential branches, autograd, torch.optim.SGD),
@@ -17,6 +18,11 @@ C-RNN (1 thread, batch 16, hidden 1024, H3.6M dims, the converging loss, Adam, c
 RRNN (1 thread, batch 16, hidden 1024, 49 encoder + T decoder steps, SGD, clip 5):
   naive      the step-by-step autograd rollout (``loss(fast=False)``);
   library    the same rollout with the hand-written backward (gru_rollout.py).
+CSS (1 thread, batch 16, H3.6M, one iteration = a discriminator and a generator update, each
+on its own batch, 25 predicted frames; ``--t-out`` is ignored):
+  denormals  the GAN iteration with denormal floats kept (torch's default);
+  gan        the library's step (``train_step``: denormals flushed while it runs);
+  no_gan     the reconstruction-only variant ``css_no_gan`` (no discriminator update).
 The machine is noisy: the cases are interleaved round-robin and the median is reported.
 """
 from __future__ import annotations
@@ -30,6 +36,8 @@ from torch import nn
 
 from skelrepro.models.crnn import CRNN
 from skelrepro.models.crnn import VARIANTS as CRNN_VARIANTS
+from skelrepro.models.css import CSS, PADDING
+from skelrepro.models.css import VARIANTS as CSS_VARIANTS
 from skelrepro.models.rrnn import RRNN
 from skelrepro.models.rrnn import VARIANTS as RRNN_VARIANTS
 from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
@@ -110,16 +118,35 @@ def rrnn_cases(t: int, b: int) -> dict:
     return cases
 
 
+def css_cases(t: int, b: int) -> dict:
+    from skelrepro.data.specs import get_spec
+    actions = get_spec("h36m").actions
+
+    def draw():
+        return torch.randn(b, 75, 54), [actions[i % len(actions)] for i in range(b)]
+    cases = {}
+    for name, variant in (("denormals", "css"), ("gan", "css"), ("no_gan", "css_no_gan")):
+        model = CSS(CSS_VARIANTS[variant], 54, actions, PADDING["h36m"], torch.Generator().manual_seed(0))
+        opt, _ = model.configure_optimizer()
+        g = torch.Generator().manual_seed(1)
+        if name == "denormals":  # the two updates without the flush
+            cases[name] = (1, lambda m=model, o=opt: (m.d_step(*m._batch(draw), o, g), m.g_step(*m._batch(draw), o, g)))
+        else:
+            cases[name] = (1, lambda m=model, o=opt: m.train_step(draw, o, g))
+    return cases
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--t-out", type=int, default=25)
     parser.add_argument("--seconds", type=float, default=5.0, help="per case and round")
     parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--family", choices=("skelnet", "crnn", "rrnn"), default="skelnet")
+    parser.add_argument("--family", choices=("skelnet", "crnn", "rrnn", "css"), default="skelnet")
     args = parser.parse_args()
     set_threads(1)
     t, b = args.t_out, 16
-    cases = {"skelnet": skelnet_cases, "crnn": crnn_cases, "rrnn": rrnn_cases}[args.family](t, b)
+    cases = {"skelnet": skelnet_cases, "crnn": crnn_cases, "rrnn": rrnn_cases,
+             "css": css_cases}[args.family](t, b)
     samples = {name: [] for name in cases}
     for _ in range(args.rounds):
         for name, (k, fn) in cases.items():
@@ -134,6 +161,10 @@ def main() -> None:
     for name, ms in med.items():
         print(f"  {name:>8}: {ms:7.2f} ms per model-iteration   (rounds: "
               + ", ".join(f"{s:.1f}" for s in samples[name]) + ")")
+    if args.family == "css":
+        print(f"  speed-up denormals / gan: {med['denormals'] / med['gan']:.2f}x;  "
+              f"gan / no_gan: {med['gan'] / med['no_gan']:.2f}x")
+        return
     if args.family != "skelnet":
         fast = "lockstep" if args.family == "crnn" else "library"
         print(f"  speed-up naive / {fast}: {med['naive'] / med[fast]:.2f}x")

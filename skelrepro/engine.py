@@ -1,10 +1,13 @@
 """A run's model, whatever its family: built, trained, loaded from a snapshot, turned into a
 predictor. Families whose model owns its loss and optimizer (the C-RNN, the Merging network,
-RRNN; CSS later) train here; SkelNet keeps its stacked fast path (``train.py``) and is
+RRNN, CSS) train here; SkelNet keeps its stacked fast path (``train.py``) and is
 built, loaded and evaluated here like the others.
 
 The loop is the same for every family and reads top to bottom: draw a batch, the model's
-loss, backward, clip the global gradient norm, the model's optimizer and schedule step.
+loss, backward, clip the global gradient norm, the model's optimizer and schedule step. A
+GAN's iteration is two updates in order, each on its own batch, so CSS owns that step
+(``train_step``, given a way to draw labelled batches); the schedule and checkpoints are
+the loop's as for every family.
 A run checkpoints itself (weights, optimizer and schedule state, its sampler and dropout
 generators, its log) every ``checkpoint_every`` iterations, so a killed run resumes to
 bit-identical weights; snapshots are written at the requested iterations.
@@ -22,6 +25,7 @@ from .checkpoints import LOG_EVERY, atomic_save, checkpoint_path, write_config, 
 from .data.io import DataError
 from .data.specs import get_spec
 from .models.crnn import CRNN
+from .models.css import CSS, PADDING
 from .models.merging import Merging
 from .models.rrnn import RRNN
 from .models.skelnet import StackedSkelNet
@@ -40,6 +44,9 @@ def build(run: RunConfig, data_id: str = "", *, generator: torch.Generator | Non
         return CRNN(run.model, dim, generator)
     if run.family == "rrnn":
         return RRNN(run.model, dim, generator)
+    if run.family == "css":
+        spec = get_spec(run.dataset)
+        return CSS(run.model, dim, spec.actions, PADDING[run.dataset], generator)
     if run.family == "merging":
         families = tuple(u.run.family for u in run.upstream)
         if families != run.model.inputs:
@@ -125,16 +132,22 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
     write_config(run, data_id, cache)
     snapshots = set(snapshots) | {iterations}
 
+    def draw() -> tuple[torch.Tensor, list[str]]:
+        windows, actions = sampler.labelled_batch(run.train.batch_size)
+        return torch.as_tensor(windows, dtype=torch.float32, device=device), actions
+
     model.train()
     bar = tqdm(range(start, iterations), initial=start, total=iterations, disable=not progress,
                desc=run.label(), mininterval=2)
     for it in bar:
-        batch = torch.as_tensor(sampler.batch(run.train.batch_size), dtype=torch.float32, device=device)
-        loss = model.loss(batch, run.t_out, dropout)
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        nn.utils.clip_grad_norm_(model.parameters(), model.config.clip)
-        optimizer.step()
+        if hasattr(model, "train_step"):
+            loss = model.train_step(draw, optimizer, dropout)
+        else:
+            loss = model.loss(draw()[0], run.t_out, dropout)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            nn.utils.clip_grad_norm_(model.parameters(), model.config.clip)
+            optimizer.step()
         schedule.step()
         done = it + 1
         if done % LOG_EVERY == 0 or it == 0:

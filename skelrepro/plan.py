@@ -262,8 +262,9 @@ def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
             for family in ("skelnet", "crnn", "merging"):  # the Merging networks read the others
                 mine = tuple(r for r in runs.values() if r.family == family)
                 if mine:
-                    snaps = headline_snapshots(profile) if family == "skelnet" else ()
-                    out.append(Job(table, mine, profile.budget(family), snaps))
+                    budget = profile.budget(family)
+                    snaps = tuple(s for s in headline_snapshots(profile) if s < budget) if family == "skelnet" else ()
+                    out.append(Job(table, mine, budget, snaps))
         elif table == "table4_variance":
             snaps = tuple(s for s in profile.study_snapshots if s < profile.second_reading_iterations)
             out.append(Job(table, tuple(robustness_runs(avail, seed, ("variance",))),

@@ -36,16 +36,18 @@ class Profile:
     # at these snapshots: the convergence curve the reduced C-RNN budgets are chosen from
     crnn_curve: tuple[int, ...] = ()
     crnn_curve_iterations: int = crnn.ITERATIONS
-    # notebook 04 (Skel-TNet): each C-RNN's budget, the Merging network's, and the horizons
-    # trained (the spatial SkelNet of Skel-TNet trains for ``iterations``, as SkelNet does)
+    # notebook 04 (Skel-TNet): each C-RNN's budget, the Merging network's, the snapshot its
+    # SkelNets (plain and spatial) are read at (0: the headline budget ``iterations``; the
+    # runs are the headline ones, so a smaller value is a snapshot of them) and the horizons
     crnn_iterations: int = crnn.ITERATIONS
     merging_iterations: int = merging.ITERATIONS
+    skeltnet_skelnet_iterations: int = 0
     skeltnet_horizons: tuple[int, ...] = (10, 25)
 
     def budget(self, family: str) -> int:
-        """The iterations a run of ``family`` reports (SkelNet: the headline budget)."""
-        return {"skelnet": self.iterations, "crnn": self.crnn_iterations,
-                "merging": self.merging_iterations}[family]
+        """The iterations notebook 04 reads a run of ``family`` at."""
+        return {"skelnet": self.skeltnet_skelnet_iterations or self.iterations,
+                "crnn": self.crnn_iterations, "merging": self.merging_iterations}[family]
 
 
 # The CMU gap (notebook 07, 22 runs on our copy: 7 pooled, 3 x 5 per action). The paper
@@ -62,6 +64,12 @@ CPU_GAP_ITERATIONS = 10_000
 # 1,000 / 2,000: it falls again after the plateau, so 1,000 is likely short; revise it when
 # the curve reaches 15,000). Notebook 04 shows the whole curve. ~24 C-RNNs x 1,000 x 0.3 s
 # = 2 core-hours.
+# Its 24 SkelNets (plain and spatial, 11 actions + CMU) are read at 5,000 iterations, not the
+# headline 15,000: stacked four at a time they cost ~70-80 ms a model-iteration with two jobs,
+# so 15k would be ~8 core-hours. 5k keeps most of the gain the headline budget measures (the
+# long-term H3.6M average, previous trainer: 1.197 / 1.181 / 1.187 at 5k / 10k / 15k); the
+# runs are the headline ones, so going on to 15k for notebook 02 reuses them.
+CPU_SKELTNET_SKELNET_ITERATIONS = 5_000
 CRNN_CURVE = (250, 500, 1_000, 2_000, 3_000, 4_000, 5_000, 7_500, 10_000, 12_500)
 CPU_CRNN_ITERATIONS = 1_000
 
@@ -86,6 +94,7 @@ PROFILES = {
                    gap_iterations=CPU_GAP_ITERATIONS,
                    gap_snapshots=tuple(s for s in GAP_SNAPSHOTS if s < CPU_GAP_ITERATIONS),
                    crnn_curve=CRNN_CURVE, crnn_iterations=CPU_CRNN_ITERATIONS,
+                   skeltnet_skelnet_iterations=CPU_SKELTNET_SKELNET_ITERATIONS,
                    skeltnet_horizons=(10,)),
     "paper": Profile("paper", False, PAPER_ITERATIONS, (0,), ("srnn8", "win256"),
                      snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),

@@ -153,12 +153,18 @@ class TrainSampler:
         length = source_len + t_out
         extra = {k: v for k, v in data.resampled.items() if action is None or k[0][1] == action}
         self.skipped = [k for k, v in extra.items() if len(v) - length <= self.low]
+        kept = [k for k in extra if k not in self.skipped]
         self.seqs = [data.normalize(data.train[k]) for k in self.ids] + [
-            data.normalize(v) for k, v in extra.items() if k not in self.skipped]
+            data.normalize(extra[k]) for k in kept]
+        self.actions = [k[1] for k in self.ids] + [k[0][1] for k in kept]
         self.rng = np.random.RandomState(seed)
 
     def batch(self, size: int) -> np.ndarray:
         """(size, source_len + t_out, dim) normalized windows."""
+        return self.labelled_batch(size)[0]
+
+    def labelled_batch(self, size: int) -> tuple[np.ndarray, list[str]]:
+        """The windows of ``batch`` and the action of each (a conditional model's label)."""
         length = self.source_len + self.t_out
         keys = self.rng.randint(0, len(self.seqs), size)
         out = []
@@ -166,7 +172,7 @@ class TrainSampler:
             seq = self.seqs[k]
             start = self.rng.randint(self.low, len(seq) - length)
             out.append(seq[start : start + length])
-        return np.stack(out)
+        return np.stack(out), [self.actions[k] for k in keys]
 
     def state(self) -> dict:
         return {"rng": self.rng.get_state()}

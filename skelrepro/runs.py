@@ -18,12 +18,12 @@ from pathlib import Path
 
 from .data.dataset import STANDARD_RATE, MotionData, load
 from .data.specs import get_spec
-from .models import crnn, merging, rrnn, skelnet
+from .models import crnn, css, merging, rrnn, skelnet
 
 # A run's family says which model it trains and how (engine.py); each family names its
 # variants (configurations) in its own module
 FAMILIES = {"skelnet": skelnet.VARIANTS, "crnn": crnn.VARIANTS, "merging": merging.VARIANTS,
-            "rrnn": rrnn.VARIANTS}
+            "rrnn": rrnn.VARIANTS, "css": css.VARIANTS}
 
 POOLED = "all"  # action name of a model trained on every action of the dataset
 
@@ -74,7 +74,8 @@ class RunConfig:
         object.__setattr__(self, "train_rates", tuple(sorted(set(self.train_rates))))
 
     @property
-    def model(self) -> skelnet.SkelNetConfig | crnn.CRNNConfig | merging.MergingConfig | rrnn.RRNNConfig:
+    def model(self) -> (skelnet.SkelNetConfig | crnn.CRNNConfig | merging.MergingConfig
+                        | rrnn.RRNNConfig | css.CSSConfig):
         if self.family not in FAMILIES:
             raise ValueError(f"unknown model family {self.family!r}; known: {', '.join(FAMILIES)}")
         variants = FAMILIES[self.family]

@@ -46,7 +46,7 @@ def budget_note(ctx: Context) -> str:
     p = ctx.profile
     return (f"one model per action (CMU: one on all actions, pooled stats); C-RNN "
             f"{p.crnn_iterations:,} iterations (official 15,000), Merging {p.merging_iterations:,}, "
-            f"SkelNet {p.iterations:,}; {p.name} profile; last model (no test-set selection)")
+            f"SkelNet {p.budget('skelnet'):,}; {p.name} profile; last model (no test-set selection)")
 
 
 def _average(a, b):

@@ -111,7 +111,9 @@ def test_skeltnet_merges_snapshots_that_earlier_jobs_keep(name):
     t = profile.skeltnet_horizons[0]
     full, without_t = runs[("Skel-TNet", "h36m", "walking", t)], runs[("w/o T", "h36m", "walking", t)]
     assert [u.run for u in full.upstream] == [runs[("spatial", "h36m", "walking", t)], runs[("C-RNN", "h36m", "walking", t)]]
-    assert [u.iteration for u in full.upstream] == [profile.iterations, profile.crnn_iterations]
+    assert [u.iteration for u in full.upstream] == [profile.budget("skelnet"), profile.crnn_iterations]
+    if name == "cpu":  # the Skel-TNet tables read the headline runs at an earlier snapshot
+        assert profile.budget("skelnet") == 5_000 < profile.iterations
     assert without_t.upstream == full.upstream[:1]
     # Table 5's SkelNet row is the headline run of Table 1(b): one run in the cache
     assert runs[("SkelNet", "h36m", "walking", t)] == RunConfig("h36m", "walking", t)

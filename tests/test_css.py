@@ -1,0 +1,142 @@
+"""CSS (Li et al. 2018): sizes and shapes of the official graph, the rollout's windows and
+scheduled sampling, the discriminator's fake sequence, the two updates of a GAN iteration,
+and a run through the engine (resumed bit-exactly, scored through the predictor seam)."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from skelrepro import experiments as ex
+from skelrepro.data.manifest import data_id
+from skelrepro.data.specs import get_spec
+from skelrepro.engine import train_run
+from skelrepro.models.css import CSS, PADDING, VARIANTS, parameter_count
+from skelrepro.runs import POOLED, RunConfig, snapshot_path
+
+
+def _model(variant="css", dataset="h36m", seed=0, **changes) -> CSS:
+    config = dataclasses.replace(VARIANTS[variant], **changes)
+    dim = len(get_spec(dataset).used_dims)
+    return CSS(config, dim, get_spec(dataset).actions, PADDING[dataset], torch.Generator().manual_seed(seed))
+
+
+@pytest.mark.parametrize("dataset, expected", [
+    # counted on the official TF graph: generator (LTE, STE, decoder), discriminator, and the
+    # LTE's never-trained class logits (15 or 8 columns of its last layer)
+    ("h36m", dict(generator=5_925_061, discriminator=10_689_025, lte=3_650_831, ste=1_721_728,
+                  decoder=552_502, dead_logits=94_095)),
+    ("cmu", dict(generator=3_373_390, discriminator=6_230_785, lte=1_942_920, ste=869_760,
+                 decoder=560_710, dead_logits=24_584)),
+])
+def test_sizes_match_the_official_graph(dataset, expected):
+    assert parameter_count(_model(dataset=dataset)) == expected
+
+
+def test_tf_same_padding_on_h36m_and_valid_on_cmu():
+    h36m, cmu = _model(), _model(dataset="cmu")
+    # F.pad tuples (dim left, dim right, time top, time bottom): TF puts the odd pixel last
+    assert h36m.lte.pads == [(2, 3, 0, 1), (3, 3, 0, 1), (2, 3, 0, 1)]
+    assert h36m.ste.pads == [(2, 3, 0, 0), (3, 3, 0, 0), (2, 3, 0, 1)]
+    assert h36m.disc.pads == [(2, 3, 0, 1), (3, 3, 0, 0), (2, 3, 0, 1)]
+    assert (h36m.lte.out_shape, h36m.ste.out_shape, h36m.disc.out_shape) == ((7, 7, 128), (3, 7, 128), (10, 7, 256))
+    assert all(p == (0, 0, 0, 0) for e in (cmu.lte, cmu.ste, cmu.disc) for p in e.pads)
+    assert (cmu.lte.out_shape, cmu.ste.out_shape, cmu.disc.out_shape) == ((6, 4, 128), (2, 4, 128), (9, 4, 256))
+
+
+@torch.no_grad()
+def test_the_test_rollout_is_autoregressive_and_reads_both_encoders():
+    model = _model().eval()
+    obs = torch.randn(2, 50, 54)
+    long = model.predict(obs, 25)
+    torch.testing.assert_close(model.predict(obs, 10), long[:, :10])  # short-term: its first frames
+    early = obs.clone()
+    early[:, :30] += 1.0  # only the long-term encoder sees frames 0..29
+    assert not torch.allclose(model.predict(early, 25), long)
+    last = obs.clone()
+    last[:, 49] += 1.0  # the long-term encoder never sees frame 49; the window ends on it
+    assert not torch.allclose(model.predict(last, 1), long[:, :1])
+
+
+def _teacher_forced(model: CSS, x: torch.Tensor, windows: list[torch.Tensor]) -> torch.Tensor:
+    h_long = model.lte(x[:, :49], None)[:, :512]
+    outs = []
+    for win in windows:
+        h = torch.nn.functional.leaky_relu(model.dec_1(torch.cat([h_long, model.ste(win, None)], 1)), 0.2)
+        outs.append(model.dec_2(h) + win[:, -1])
+    return torch.stack(outs, 1)
+
+
+@torch.no_grad()
+@pytest.mark.parametrize("variant", ["css", "css_fixed"])
+def test_scheduled_sampling_mixes_the_official_frame(variant):
+    """With the prediction's weight at 0 the windows are the true frames: 50+t after step t
+    when fixed, 51+t as the official code slices (its last frame skips one)."""
+    model = _model(variant, sampling=0.0).eval()
+    x = torch.randn(2, 75, 54)
+    shift = 1 if variant == "css" else 0
+    windows = [x[:, 30:50]]
+    for t in range(3):
+        windows.append(torch.cat([windows[-1][:, 1:], x[:, 50 + t + shift][:, None]], 1))
+    torch.testing.assert_close(model.rollout(x[:, :50], 4, x[:, 50:]), _teacher_forced(model, x, windows))
+
+
+def test_the_fake_sequence_as_the_official_code_builds_it():
+    x, pred = torch.arange(75.0)[None, :, None], -torch.arange(1.0, 26.0)[None, :, None]
+    faithful, fixed = _model().fake(x, pred), _model("css_fixed").fake(x, pred)
+    assert faithful.shape == fixed.shape == (1, 75, 1)
+    assert faithful[0, :, 0].tolist() == [*range(49), 50, *pred[0, :, 0].tolist()]  # 49 skipped, 50 repeated
+    assert fixed[0, :, 0].tolist() == [*range(50), *pred[0, :, 0].tolist()]
+
+
+def _params(ps):
+    return [p.detach().clone() for p in ps]
+
+
+def _changed(before, ps):
+    return [not torch.equal(a, p) for a, p in zip(before, ps)]
+
+
+def test_each_update_steps_only_its_network():
+    model = _model()
+    opt, _ = model.configure_optimizer()
+    gen, disc = model.generator_parameters(), model.discriminator_parameters()
+    x, labels = torch.randn(4, 75, 54), model.labels(["walking", "eating", "walking", "sitting"])
+    g0, d0 = _params(gen), _params(disc)
+    model.d_step(x, labels, opt, torch.Generator().manual_seed(1))
+    assert not any(_changed(g0, gen)) and all(_changed(d0, disc))
+    d1 = _params(disc)
+    model.g_step(x, labels, opt, torch.Generator().manual_seed(2))
+    assert not any(_changed(d1, disc))
+    assert all(_changed(g0, gen))
+    assert all(s["step"] == 1 for s in opt.state.values())  # one Adam step each, as two Adams count
+
+
+def test_without_the_gan_term_the_discriminator_never_moves():
+    model = _model("css_no_gan")
+    opt, _ = model.configure_optimizer()
+    d0 = _params(model.discriminator_parameters())
+    draw = lambda: (torch.randn(2, 75, 54), ["walking", "eating"])  # noqa: E731
+    model.train_step(draw, opt, torch.Generator().manual_seed(0))
+    assert not any(_changed(d0, model.discriminator_parameters()))
+    assert set(model.terms) == {"mse", "adversarial"}
+
+
+def test_a_css_run_resumes_bit_exactly_and_predicts_through_the_seam(synthetic_root, tmp_path, monkeypatch):
+    run = RunConfig("h36m", POOLED, 25, family="css", variant="css")
+    did = data_id(synthetic_root)
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    train_run(run, synthetic_root, did, 2, cache=whole, checkpoint_every=1, progress=False)
+    train_run(run, synthetic_root, did, 2, cache=killed, checkpoint_every=1, stop_after=1, progress=False)
+    train_run(run, synthetic_root, did, 2, cache=killed, checkpoint_every=1, progress=False)
+    a, b = (torch.load(snapshot_path(run, did, 2, c))["state"] for c in (whole, killed))
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    log = pd.read_csv(whole / "runs" / run.key(did) / "log.csv")
+    assert {"mse", "adversarial", "discriminator"} <= set(log.columns)
+    monkeypatch.setenv("SKELREPRO_CACHE", str(whole))
+    obs = np.random.default_rng(0).normal(size=(3, 50, 54))
+    pred = ex.run_predictor(run, did, 2)(obs, 10)
+    assert pred.shape == (3, 10, 54) and np.isfinite(pred).all()
