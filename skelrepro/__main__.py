@@ -23,7 +23,8 @@ def main(argv: list[str] | None = None) -> int:
     train.add_argument("--tables", nargs="*", default=list(TABLES), choices=TABLES,
                        help="skelnet: Tables 1a/1b/2 and Figure 2; table3, table3_budget: notebook "
                             "05; table4, table4_variance: notebook 03; cmu_gap: notebook 07; "
-                            "crnn_curve: notebook 04 (default: all)")
+                            "crnn_curve, skeltnet: notebook 04; rrnn_curve, css_curve, "
+                            "baselines: notebook 08 (default: all)")
     train.add_argument("--data", required=True)
     train.add_argument("--jobs", type=int, default=2)
     train.add_argument("--device", default="cpu")

@@ -23,10 +23,10 @@ from .evaluation import evaluate
 from .metrics import euler_errors, summarize
 from .models.skelnet import VARIANTS, parameter_count
 from .data.parts import get_partition
-from .protocol import SOURCE_LEN
+from .protocol import SOURCE_LEN, TRAINING, VALIDATION
 from .plan import LONG, SHORT, TABLE2_ACTIONS  # noqa: F401  (notebook 02 reads ex.TABLE2_ACTIONS)
 from . import paper as paper_numbers
-from .runs import POOLED, RunConfig, run_dir
+from .runs import POOLED, RunConfig, run_dir, snapshot_path
 from .tables import attach_paper, summary_rows, with_aggregates
 
 
@@ -162,6 +162,27 @@ def run_predictor(run: RunConfig, data_id: str, iteration: int, device: str = "c
 def run_actions(run: RunConfig, avail: dict[str, list[str]]) -> list[str]:
     """Actions a run is evaluated on: its own, or every evaluable one for a pooled model."""
     return list(avail.get(run.dataset, [])) if run.action == POOLED else [run.action]
+
+
+def split_curve(run: RunConfig, root: str | Path, avail: dict[str, list[str]],
+                iterations: list[int], label: str, t_out: int, metric: str,
+                device: str = "cpu") -> pd.DataFrame:
+    """A run trained with validation held out, scored on its training windows and on the
+    held-out files at every snapshot it has among ``iterations`` (``metric`` averaged over
+    the actions it is evaluated on), with zero-velocity as the level (a row without
+    iterations): the curve a reduced budget is read off, in plots.plot_split_curves' layout."""
+    did, rows = data_id(root), []
+    actions = run_actions(run, avail)
+    data = {a: run_eval_data(run, root, a) for a in actions}
+    for split in (TRAINING, VALIDATION):
+        for it in sorted(set(iterations)):
+            if snapshot_path(run, did, it).exists():
+                predict = run_predictor(run, did, it, device)
+                value = np.mean([evaluate(data[a], a, split, t_out, predict).summary()[metric] for a in actions])
+                rows.append(dict(label=label, split=split, iteration=it, action="average", value=value))
+        value = np.mean([evaluate(data[a], a, split, t_out, zero_velocity).summary()[metric] for a in actions])
+        rows.append(dict(label="zero-velocity", split=split, iteration=None, action="average", value=value))
+    return pd.DataFrame(rows)
 
 
 def evaluate_runs(runs: list[RunConfig], root: str | Path, avail: dict[str, list[str]],

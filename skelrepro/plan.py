@@ -67,9 +67,21 @@ COMBINED, COMBINED_PER_ACTION = ("supported changes together",
                                  "supported changes together, per action, pooled statistics")
 
 
-# Notebook 04: the C-RNN whose validation curve sets the reduced C-RNN budgets (the
-# converging loss, short-term, the first H3.6M action of the paper's tables)
+# The runs whose validation curves set each family's reduced budget (Profile.curves), with
+# the first training file of each action held out: the C-RNN with the converging loss and
+# RRNN, short-term on walking (the first H3.6M action of the paper's tables); CSS as it is
+# reported, one model on every H3.6M action
 CRNN_CURVE_RUN = RunConfig("h36m", "walking", SHORT, family="crnn", variant="crnn", holdout=True)
+CURVE_RUNS = {
+    "crnn": CRNN_CURVE_RUN,
+    "rrnn": RunConfig("h36m", "walking", SHORT, family="rrnn", variant="rrnn", holdout=True),
+    "css": RunConfig("h36m", POOLED, LONG, family="css", variant="css", stats="pooled", holdout=True),
+}
+
+# Notebook 08: the trained baselines, as their papers ran them. RRNN "Residual (SA)": one
+# model per action and horizon, in SkelNet's H3.6M regime. CSS: one model on every action
+# of a dataset, pooled statistics, 25 frames (its short-term rows read the first 10).
+BASELINES = {"RRNN": ("rrnn", "rrnn"), "CSS": ("css", "css")}
 
 # Notebook 04 (Tables 5, 6 and the Skel-TNet rows of 1a, 1b, 2): the components of
 # Skel-TNet and its ablations, label -> (family, variant, which upstream models it merges)
@@ -85,7 +97,7 @@ SKELTNET = {
 
 # Every job name jobs() knows, in the order the notebooks use them
 TABLES = ("skelnet", "table3", "table3_budget", "table4", "table4_variance", "cmu_gap",
-          "crnn_curve", "skeltnet")
+          "crnn_curve", "skeltnet", "rrnn_curve", "css_curve", "baselines")
 
 
 @dataclass(frozen=True)
@@ -193,6 +205,26 @@ def skeltnet_runs(avail: dict[str, list[str]], seed: int, profile: Profile) -> d
     return out
 
 
+def baseline_runs(avail: dict[str, list[str]], seed: int, profile: Profile) -> dict[tuple, RunConfig]:
+    """(method, dataset, action, t_out) -> run for BASELINES on every evaluable action: RRNN
+    on H3.6M at the profile's RRNN horizons, CSS's one 25-frame model per dataset read at
+    both horizons (one run behind two keys)."""
+    out: dict[tuple, RunConfig] = {}
+    family, variant = BASELINES["RRNN"]
+    for t_out in profile.rrnn_horizons:
+        for action in avail.get("h36m", []):
+            out[("RRNN", "h36m", action, t_out)] = headline_run(
+                "h36m", action, t_out, seed, family=family, variant=variant)
+    family, variant = BASELINES["CSS"]
+    for dataset in ("h36m", "cmu"):
+        if avail.get(dataset):
+            run = headline_run(dataset, POOLED, LONG, seed, family=family, variant=variant)
+            for action in avail[dataset]:
+                for t_out in (SHORT, LONG):
+                    out[("CSS", dataset, action, t_out)] = run
+    return out
+
+
 TABLE2_ACTIONS = ("eating", "smoking", "discussion")
 
 
@@ -253,10 +285,17 @@ def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
             runs = [r for rs in cmu_gap_runs(avail, seed[0], cmu_per_action).values() for r in rs]
             if runs:
                 out.append(Job(table, tuple(runs), profile.gap_iterations, profile.gap_snapshots))
-        elif table == "crnn_curve":
-            if "walking" in avail.get("h36m", []):
-                out.append(Job(table, (CRNN_CURVE_RUN,), profile.crnn_curve_iterations,
-                               profile.crnn_curve))
+        elif table in ("crnn_curve", "rrnn_curve", "css_curve"):
+            family = table.removesuffix("_curve")
+            run = CURVE_RUNS[family]
+            if run.action == POOLED and avail.get(run.dataset) or run.action in avail.get(run.dataset, []):
+                curve = profile.curves[family]
+                out.append(Job(table, (run,), curve.iterations, curve.snapshots))
+        elif table == "baselines":
+            runs = dict.fromkeys(baseline_runs(avail, seed[0], profile).values())
+            for family in ("rrnn", "css"):
+                if mine := tuple(r for r in runs if r.family == family):
+                    out.append(Job(table, mine, profile.budget(family)))
         elif table == "skeltnet":
             runs = skeltnet_runs(avail, seed[0], profile)
             for family in ("skelnet", "crnn", "merging"):  # the Merging networks read the others

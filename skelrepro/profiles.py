@@ -8,10 +8,18 @@
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-from .models import crnn, merging
+from .models import crnn, css, merging, rrnn
 from .runs import PAPER_ITERATIONS
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One run trained with its first training file held out and scored on it at
+    ``snapshots`` and at ``iterations``: the curve a family's reduced budget is read off."""
+    iterations: int
+    snapshots: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -32,10 +40,9 @@ class Profile:
     # training-window and validation curves are read at
     gap_iterations: int = 0
     gap_snapshots: tuple[int, ...] = ()
-    # notebook 04: one C-RNN trained to the official budget with validation held out, read
-    # at these snapshots: the convergence curve the reduced C-RNN budgets are chosen from
-    crnn_curve: tuple[int, ...] = ()
-    crnn_curve_iterations: int = crnn.ITERATIONS
+    # the convergence curves the reduced budgets are chosen from, per family (plan.CURVE_RUNS:
+    # the C-RNN of notebook 04, RRNN and CSS of notebook 08)
+    curves: dict[str, Curve] = field(default_factory=dict)
     # notebook 04 (Skel-TNet): each C-RNN's budget, the Merging network's, the snapshot its
     # SkelNets (plain and spatial) are read at (0: the headline budget ``iterations``; the
     # runs are the headline ones, so a smaller value is a snapshot of them) and the horizons
@@ -43,11 +50,17 @@ class Profile:
     merging_iterations: int = merging.ITERATIONS
     skeltnet_skelnet_iterations: int = 0
     skeltnet_horizons: tuple[int, ...] = (10, 25)
+    # notebook 08: the trained baselines' budgets and RRNN's horizons (CSS predicts 25
+    # frames, its short-term errors are the first 10 of them)
+    rrnn_iterations: int = rrnn.ITERATIONS
+    css_iterations: int = css.ITERATIONS
+    rrnn_horizons: tuple[int, ...] = (10, 25)
 
     def budget(self, family: str) -> int:
-        """The iterations notebook 04 reads a run of ``family`` at."""
+        """The iterations notebooks 04 and 08 read a run of ``family`` at."""
         return {"skelnet": self.skeltnet_skelnet_iterations or self.iterations,
-                "crnn": self.crnn_iterations, "merging": self.merging_iterations}[family]
+                "crnn": self.crnn_iterations, "merging": self.merging_iterations,
+                "rrnn": self.rrnn_iterations, "css": self.css_iterations}[family]
 
 
 # The CMU gap (notebook 07, 22 runs on our copy: 7 pooled, 3 x 5 per action). The paper
@@ -70,15 +83,30 @@ CPU_GAP_ITERATIONS = 10_000
 # long-term H3.6M average, previous trainer: 1.197 / 1.181 / 1.187 at 5k / 10k / 15k); the
 # runs are the headline ones, so going on to 15k for notebook 02 reuses them.
 CPU_SKELTNET_SKELNET_ITERATIONS = 5_000
-CRNN_CURVE = (250, 500, 1_000, 2_000, 3_000, 4_000, 5_000, 7_500, 10_000, 12_500)
+CRNN_CURVE = Curve(crnn.ITERATIONS, (250, 500, 1_000, 2_000, 3_000, 4_000, 5_000, 7_500,
+                                      10_000, 12_500))
+# The baselines (notebook 08). RRNN: ~0.8 s an iteration on one core (49 + T steps of a
+# GRU-1024, bound by reading its weights), 100,000 officially: ~22 h a run. CSS: ~2.5-3.5 s
+# (a discriminator and a generator update; 25 steps of the short-term encoder), 20,000
+# officially: ~17 h. The cpu curves stop at 5,000 and 2,000 (about 1.1 h and 1.6 h); the
+# cpu budgets below are provisional until they are read: RRNN short-term only, 1,000
+# iterations a run (11 runs, ~2.5 core-hours), CSS 1,000 (2 runs, ~1.7 core-hours).
+CPU_CURVES = {"crnn": CRNN_CURVE,
+              "rrnn": Curve(5_000, (250, 500, 1_000, 2_000, 3_000, 4_000)),
+              "css": Curve(2_000, (250, 500, 1_000, 1_500))}
+PAPER_CURVES = {"crnn": CRNN_CURVE,
+                "rrnn": Curve(rrnn.ITERATIONS, (1_000, 5_000, 10_000, 25_000, 50_000, 75_000)),
+                "css": Curve(css.ITERATIONS, (1_000, 2_000, 5_000, 10_000, 15_000))}
+CPU_RRNN_ITERATIONS = CPU_CSS_ITERATIONS = 1_000
 CPU_CRNN_ITERATIONS = 1_000
 
 PROFILES = {
     "smoke": Profile("smoke", True, 60, (0,), ("srnn8", "win256"),
                      study_iterations=20, study_snapshots=(10,), second_reading_iterations=10,
                      budget_check=(40,), gap_iterations=20, gap_snapshots=(10,),
-                     crnn_curve=(5,), crnn_curve_iterations=10, crnn_iterations=10,
-                     merging_iterations=5, skeltnet_horizons=(10,)),
+                     curves={f: Curve(2) for f in CPU_CURVES}, crnn_iterations=10,
+                     merging_iterations=5, skeltnet_horizons=(10,), rrnn_iterations=3,
+                     css_iterations=2, rrnn_horizons=(10,)),
     # studies: 2,000 iterations per run (1/15 of the paper's), both readings of Table 4, a
     # budget set by compute: on a 2-core AVX-512 machine without AMX one SkelNet
     # model-iteration costs ~40-47 ms with two jobs, so each 1k of the ~200 study runs takes
@@ -93,16 +121,17 @@ PROFILES = {
                    second_reading_iterations=2_000, budget_check=(3_000, 4_000),
                    gap_iterations=CPU_GAP_ITERATIONS,
                    gap_snapshots=tuple(s for s in GAP_SNAPSHOTS if s < CPU_GAP_ITERATIONS),
-                   crnn_curve=CRNN_CURVE, crnn_iterations=CPU_CRNN_ITERATIONS,
+                   curves=CPU_CURVES, crnn_iterations=CPU_CRNN_ITERATIONS,
                    skeltnet_skelnet_iterations=CPU_SKELTNET_SKELNET_ITERATIONS,
-                   skeltnet_horizons=(10,)),
+                   skeltnet_horizons=(10,), rrnn_iterations=CPU_RRNN_ITERATIONS,
+                   css_iterations=CPU_CSS_ITERATIONS, rrnn_horizons=(10,)),
     "paper": Profile("paper", False, PAPER_ITERATIONS, (0,), ("srnn8", "win256"),
                      snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
                      study_iterations=PAPER_ITERATIONS,
                      study_snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
                      second_reading_iterations=PAPER_ITERATIONS,
                      gap_iterations=PAPER_ITERATIONS, gap_snapshots=GAP_SNAPSHOTS,
-                     crnn_curve=CRNN_CURVE),
+                     curves=PAPER_CURVES),
 }
 
 

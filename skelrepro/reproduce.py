@@ -38,7 +38,8 @@ def run(profile: str, data_dir: str | None, out_dir: str | None,
     ctx = context(profile, data, out, device, jobs)  # validates before anything runs
     executed = ctx.out_dir / "executed"
     executed.mkdir(parents=True, exist_ok=True)
-    paths = sorted(NOTEBOOKS.glob("[0-9][0-9]_*.ipynb"))
+    # in order, the summary last: it reads the tables every other notebook writes
+    paths = sorted(NOTEBOOKS.glob("[0-9][0-9]_*.ipynb"), key=lambda p: (p.stem.endswith("_summary"), p.name))
     if notebooks:
         paths = [p for p in paths if p.stem in notebooks or p.stem[:2] in notebooks]
         if not paths:

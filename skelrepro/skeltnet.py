@@ -18,9 +18,8 @@ from .baselines import zero_velocity
 from .context import Context
 from .evaluation import evaluate
 from .experiments import (METHOD, SHORT_METRICS, LONG_METRICS, TABLE2_METRICS, export_predictions,
-                          run_actions, run_eval_data, run_predictor)
+                          run_actions, run_eval_data, run_predictor, split_curve)
 from .plan import CRNN_CURVE_RUN, SHORT, TABLE2_ACTIONS, skeltnet_runs
-from .protocol import TRAINING, VALIDATION
 from .runs import POOLED, RunConfig, run_dir, snapshot_path
 from .studies import paired_difference
 from .tables import attach_paper, summary_rows, with_aggregates
@@ -175,23 +174,10 @@ def loss_terms(ctx: Context) -> pd.DataFrame:
 
 
 def crnn_curve(ctx: Context) -> pd.DataFrame:
-    """The C-RNN whose curve sets the reduced budget: MoF10 on its training windows and on
-    the held-out file at every snapshot, zero-velocity as the level (a label without
-    iterations), in plots.plot_split_curves' layout."""
-    run = CRNN_CURVE_RUN
-    data = run_eval_data(run, ctx.root, run.action)
-    rows = []
-    for split in (TRAINING, VALIDATION):
-        for it in sorted({*ctx.profile.crnn_curve, ctx.profile.crnn_curve_iterations}):
-            if not snapshot_path(run, ctx.data_id, it).exists():
-                continue
-            ev = evaluate(data, run.action, split, SHORT, run_predictor(run, ctx.data_id, it, ctx.device))
-            rows.append(dict(label="C-RNN (walking)", split=split, iteration=it, action="average",
-                             value=ev.summary()["MoF10"]))
-        ev = evaluate(data, run.action, split, SHORT, zero_velocity)
-        rows.append(dict(label="zero-velocity", split=split, iteration=None, action="average",
-                         value=ev.summary()["MoF10"]))
-    return pd.DataFrame(rows)
+    """The C-RNN whose curve sets the reduced budget (experiments.split_curve), MoF10."""
+    curve = ctx.profile.curves["crnn"]
+    return split_curve(CRNN_CURVE_RUN, ctx.root, ctx.avail, [*curve.snapshots, curve.iterations],
+                       "C-RNN (walking)", SHORT, "MoF10", ctx.device)
 
 
 def claim(evals: dict[str, dict], dataset: str = "h36m", n_boot: int = 2000) -> pd.DataFrame:

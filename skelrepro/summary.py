@@ -12,11 +12,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-# paper table -> the result tables that hold its rows (notebooks 02-05)
+# paper table -> the result tables that hold its rows (notebooks 02-05, 08)
 SOURCES = {
-    "Table 1(a)": ("table1a", "table1a_skeltnet"),
-    "Table 1(b)": ("table1b", "table1b_skeltnet"),
-    "Table 2": ("table2", "table2_skeltnet"),
+    "Table 1(a)": ("table1a", "table1a_skeltnet", "table1a_baselines"),
+    "Table 1(b)": ("table1b", "table1b_skeltnet", "table1b_baselines"),
+    "Table 2": ("table2", "table2_skeltnet", "table2_baselines"),
     "Table 3": ("table3",),
     "Table 4": ("table4",),
     "Table 5": ("table5",),

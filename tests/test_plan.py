@@ -6,7 +6,8 @@ import pytest
 from skelrepro.data.manifest import data_id
 from skelrepro.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION, CMU_GAP_REFERENCE, COMBINED,
                             COMBINED_PER_ACTION, NOISE_LEVELS, TABLES,
-                            cmu_gap_runs, jobs, noise_std, reading_iterations, skeltnet_runs)
+                            baseline_runs, cmu_gap_runs, jobs, noise_std, reading_iterations,
+                            skeltnet_runs)
 from skelrepro.profiles import PROFILES
 from skelrepro.runs import RunConfig
 from skelrepro.train import train_group, train_runs
@@ -118,3 +119,32 @@ def test_skeltnet_merges_snapshots_that_earlier_jobs_keep(name):
     # Table 5's SkelNet row is the headline run of Table 1(b): one run in the cache
     assert runs[("SkelNet", "h36m", "walking", t)] == RunConfig("h36m", "walking", t)
     assert runs[("spatial", "cmu", "all", t)].stats == "pooled"
+
+
+@pytest.mark.parametrize("name", PROFILES)
+def test_baselines_train_as_their_papers_did(name):
+    profile = PROFILES[name]
+    runs = baseline_runs(AVAIL, 0, profile)
+    rrnn = {k: r for k, r in runs.items() if k[0] == "RRNN"}
+    # RRNN "Residual (SA)": one model per H3.6M action and horizon, SkelNet's H3.6M regime
+    assert set(rrnn) == {("RRNN", "h36m", a, t) for a in AVAIL["h36m"] for t in profile.rrnn_horizons}
+    assert all(r.stats == "per_action" and r.t_out == k[3] and r.family == "rrnn" for k, r in rrnn.items())
+    # CSS: one 25-frame model per dataset on every action, read at both horizons
+    css = {k: r for k, r in runs.items() if k[0] == "CSS"}
+    assert {(k[1], k[2], k[3]) for k in css} == {(d, a, t) for d, acts in AVAIL.items() for a in acts for t in (10, 25)}
+    assert {r for r in css.values()} == {RunConfig(d, "all", 25, stats="pooled", family="css", variant="css")
+                                        for d in AVAIL}
+    planned = {j.runs[0].family: j for j in jobs(("baselines",), AVAIL, profile)}
+    assert {f: j.iterations for f, j in planned.items()} == {"rrnn": profile.rrnn_iterations,
+                                                             "css": profile.css_iterations}
+    assert len(planned["css"].runs) == 2  # one run behind every CSS row of a dataset
+
+
+@pytest.mark.parametrize("name", PROFILES)
+def test_every_family_curve_holds_out_validation(name):
+    profile = PROFILES[name]
+    for job in jobs(("crnn_curve", "rrnn_curve", "css_curve"), AVAIL, profile):
+        (run,) = job.runs
+        curve = profile.curves[run.family]
+        assert run.holdout and (job.iterations, job.snapshots) == (curve.iterations, curve.snapshots)
+    assert not jobs(("rrnn_curve",), {"cmu": ["running"]}, profile)  # walking is not evaluable

@@ -92,11 +92,12 @@ class Encoder(nn.Module):
         self.fc = nn.Linear(t * d * channels[-1], out)
 
     def forward(self, x: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
-        h = x[:, None]  # (B, 1, T, D)
+        # channels last (TF's NHWC): ~1.6x faster convolutions on CPU, and a free flatten
+        h = x[:, None].contiguous(memory_format=torch.channels_last)  # (B, 1, T, D)
         for conv, pad, p in zip(self.convs, self.pads, DROPOUT):
             h = F.leaky_relu(conv(F.pad(h, pad)), 0.2)
-            if self.training:
-                h = h * _mask(h, p, generator)
+            if self.training:  # masks drawn in NHWC order
+                h = h * _mask(h.permute(0, 2, 3, 1), p, generator).permute(0, 3, 1, 2)
         return self.fc(h.permute(0, 2, 3, 1).flatten(1))
 
 
@@ -121,6 +122,7 @@ class CSS(nn.Module):
                 nn.init.zeros_(p)
             else:
                 nn.init.xavier_uniform_(p, generator=generator)
+        self.to(memory_format=torch.channels_last)  # the conv kernels (after drawing them)
         self.terms: dict[str, torch.Tensor] = {}
 
     def generator_parameters(self) -> list[nn.Parameter]:

@@ -1,0 +1,152 @@
+"""Notebook 08: the trained baselines the paper compares SkelNet with, RRNN (Martinez et al.
+2017) and CSS (Li et al. 2018), through SkelNet's harness: the same data path, statistics,
+test windows and metric (their rows of Tables 1a, 1b and 2).
+
+Each is trained as its own paper did (``plan.BASELINES``) and read at the profile's budget,
+last model, no selection on the test windows. CSS is one 25-frame model per dataset: its
+short-term rows are the first 10 frames of the same rollout. The budgets of the ``cpu``
+profile are set from one validation curve per family (``curves``).
+"""
+from __future__ import annotations
+
+import pandas as pd
+import torch
+
+from .baselines import zero_velocity
+from .context import Context
+from .data.specs import get_spec
+from .evaluation import evaluate
+from .experiments import (LONG_METRICS, SHORT_METRICS, TABLE2_METRICS, export_predictions,
+                          run_eval_data, run_predictor, split_curve)
+from .models import css, rrnn
+from .paper import T4_PARAMETERS
+from .plan import BASELINES, CURVE_RUNS, LONG, SHORT, TABLE2_ACTIONS, baseline_runs
+from .tables import attach_paper, summary_rows, with_aggregates
+
+OURS = {"RRNN": "RRNN, Residual (SA) (ours)", "CSS": "CSS (ours)"}
+ZV = "zero-velocity"
+PAPER_NAMES = {ours: paper for paper, ours in OURS.items()}
+# each family's curve run (plan.CURVE_RUNS), its label, horizon and metric
+CURVES = {"rrnn": ("RRNN (walking)", SHORT, "MoF10"), "css": ("CSS (every action)", LONG, "MoF25")}
+
+
+def parameter_table() -> pd.DataFrame:
+    """Parameters of each baseline as built here (the official graphs' counts), beside the
+    paper's figure (its Table 4)."""
+    rows = []
+    for dataset in ("h36m", "cmu"):
+        spec = get_spec(dataset)
+        dim = len(spec.used_dims)
+        if dataset == "h36m":
+            config = rrnn.VARIANTS[BASELINES["RRNN"][1]]
+            rows.append(dict(method="RRNN", dataset=dataset, part="all (one action's model)",
+                             parameters=rrnn.parameter_count(config, dim)))
+        model = css.CSS(css.VARIANTS[BASELINES["CSS"][1]], dim, spec.actions, css.PADDING[dataset],
+                        torch.Generator().manual_seed(0))
+        counts = css.parameter_count(model)
+        rows += [dict(method="CSS", dataset=dataset, part=part, parameters=counts[key])
+                 for part, key in (("generator (used at test time)", "generator"),
+                                   ("discriminator (training only)", "discriminator"))]
+        rows.append(dict(method="CSS", dataset=dataset, part="generator + discriminator",
+                         parameters=counts["generator"] + counts["discriminator"]))
+    df = pd.DataFrame(rows)
+    df["paper"] = df["method"].map(T4_PARAMETERS)
+    return df
+
+
+def budget_note(ctx: Context, method: str) -> str:
+    run = next(r for (m, *_), r in baseline_runs(ctx.avail, ctx.profile.seeds[0], ctx.profile).items()
+               if m == method)
+    official = {"rrnn": "100,000", "css": "20,000"}[run.family]
+    regime = ("one model per action" if method == "RRNN" else
+              "one model on every action, pooled stats, 25 frames (short-term: its first 10)")
+    return (f"{regime}; {ctx.profile.budget(run.family):,} iterations (official {official}), "
+            f"{ctx.profile.name} profile; last model (no test-set selection)")
+
+
+def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
+    """(method, dataset, action, t_out) -> Evaluation on ``protocol`` of every baseline run,
+    zero-velocity included (ZV), each model loaded once."""
+    runs = baseline_runs(ctx.avail, ctx.profile.seeds[0], ctx.profile)
+    predictors: dict = {}
+    out = {}
+    for (method, dataset, action, t_out), run in runs.items():
+        if run not in predictors:
+            predict = run_predictor(run, ctx.data_id, ctx.profile.budget(run.family), ctx.device)
+            predictors[run] = _first_frames(predict, run.t_out)
+        data = run_eval_data(run, ctx.root, action)
+        out[(method, dataset, action, t_out)] = evaluate(data, action, protocol, t_out, predictors[run])
+        if (ZV, dataset, action, t_out) not in out:
+            out[(ZV, dataset, action, t_out)] = evaluate(data, action, protocol, t_out, zero_velocity)
+    return out
+
+
+def _first_frames(predict, t_model: int):
+    """``predict`` rolling out ``t_model`` frames once per observed batch, shorter horizons
+    read from its first frames: CSS's short-term rows on windows its long-term rows already
+    scored (H3.6M's are the same) cost nothing more, and the numbers are the same (the
+    rollout is autoregressive)."""
+    last: dict = {}
+
+    def f(observed, t_out):
+        key = observed.tobytes()
+        if key not in last:
+            last.clear()
+            last[key] = predict(observed, max(t_out, t_model))
+        return last[key][:, :t_out].copy()
+    return f
+
+
+def _rows(ctx: Context, evals: dict, protocol: str, t_out: int, metrics: tuple[str, ...],
+          actions: tuple[str, ...] | None = None) -> list[dict]:
+    rows = []
+    for label in (*OURS, ZV):  # the paper's row order
+        for (key, dataset, action, t), ev in evals.items():
+            if key == label and t == t_out and (actions is None or action in actions):
+                rows += summary_rows(dataset, protocol, OURS.get(label, label), action, ev.summary(),
+                                     t_out, len(ev.windows), metrics,
+                                     note="" if label == ZV else budget_note(ctx, label))
+    return rows
+
+
+def table1(ctx: Context, evals: dict[str, dict], t_out: int) -> pd.DataFrame:
+    """The baselines' rows of Table 1(b) (T = 10) or 1(a) (T = 25), per action, beside
+    zero-velocity and the paper. ``evals``: protocol -> evaluations()."""
+    metrics = SHORT_METRICS if t_out == SHORT else LONG_METRICS
+    rows = [r for protocol, ev in evals.items() for r in _rows(ctx, ev, protocol, t_out, metrics)]
+    return attach_paper(with_aggregates(rows), "table1b" if t_out == SHORT else "table1a",
+                        PAPER_NAMES, real_data=not ctx.synthetic)
+
+
+def table2(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
+    """The baselines' rows of Table 2 (H3.6M, 80-400 ms, its three actions)."""
+    rows = [r for protocol, ev in evals.items()
+            for r in _rows(ctx, ev, protocol, SHORT, TABLE2_METRICS, TABLE2_ACTIONS)
+            if r["dataset"] == "h36m"]
+    return attach_paper(pd.DataFrame(rows), "table2", PAPER_NAMES, real_data=not ctx.synthetic)
+
+
+def curves(ctx: Context) -> pd.DataFrame:
+    """Each family's budget curve: its curve run (plan.CURVE_RUNS) on its training windows
+    and held-out files at every snapshot, zero-velocity as the level."""
+    frames = []
+    for family, (label, t_out, metric) in CURVES.items():
+        curve = ctx.profile.curves[family]
+        frames.append(split_curve(CURVE_RUNS[family], ctx.root, ctx.avail,
+                                  [*curve.snapshots, curve.iterations], label, t_out, metric,
+                                  ctx.device).assign(family=family, metric=metric))
+    return pd.concat(frames, ignore_index=True)
+
+
+def export(ctx: Context, evals: dict, t_out: int) -> list:
+    """The baselines' predictions (srnn8) as results/predictions/table1{a,b}_{rrnn,css}/."""
+    runs = baseline_runs(ctx.avail, ctx.profile.seeds[0], ctx.profile)
+    paths = []
+    for method in OURS:
+        pairs = {(runs[key], key[2]): ev for key, ev in evals.items()
+                 if key[0] == method and key[3] == t_out}
+        if pairs:
+            table = f"table1{'b' if t_out == SHORT else 'a'}_{method.lower()}"
+            paths += export_predictions(pairs, ctx.out_dir, table, method=OURS[method])
+    return paths
+
