@@ -64,6 +64,11 @@ def budget_note(ctx: Context, method: str) -> str:
             f"{ctx.profile.name} profile; last model (no test-set selection)")
 
 
+def protocols(ctx: Context) -> tuple[str, ...]:
+    """The protocols the baselines are scored on (the smoke profile: srnn8 only)."""
+    return ctx.profile.baseline_protocols or ctx.profile.protocols
+
+
 def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
     """(method, dataset, action, t_out) -> Evaluation on ``protocol`` of every baseline run,
     zero-velocity included (ZV), each model loaded once."""

@@ -55,6 +55,7 @@ class Profile:
     rrnn_iterations: int = rrnn.ITERATIONS
     css_iterations: int = css.ITERATIONS
     rrnn_horizons: tuple[int, ...] = (10, 25)
+    baseline_protocols: tuple[str, ...] = ()  # the protocols notebook 08 reports (): ``protocols``
 
     def budget(self, family: str) -> int:
         """The iterations notebooks 04 and 08 read a run of ``family`` at."""
@@ -104,9 +105,11 @@ PROFILES = {
     "smoke": Profile("smoke", True, 60, (0,), ("srnn8", "win256"),
                      study_iterations=20, study_snapshots=(10,), second_reading_iterations=10,
                      budget_check=(40,), gap_iterations=20, gap_snapshots=(10,),
-                     curves={f: Curve(2) for f in CPU_CURVES}, crnn_iterations=10,
-                     merging_iterations=5, skeltnet_horizons=(10,), rrnn_iterations=3,
-                     css_iterations=2, rrnn_horizons=(10,)),
+                     curves={"crnn": Curve(10, (5,)), "rrnn": Curve(2), "css": Curve(2)},
+                     crnn_iterations=10, merging_iterations=5, skeltnet_horizons=(10,),
+                     rrnn_iterations=3, css_iterations=2, rrnn_horizons=(10,),
+                     # CSS on 256 windows of every synthetic action: ~1.5 min of CI
+                     baseline_protocols=("srnn8",)),
     # studies: 2,000 iterations per run (1/15 of the paper's), both readings of Table 4, a
     # budget set by compute: on a 2-core AVX-512 machine without AMX one SkelNet
     # model-iteration costs ~40-47 ms with two jobs, so each 1k of the ~200 study runs takes
