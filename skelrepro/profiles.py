@@ -73,11 +73,11 @@ CPU_GAP_ITERATIONS = 10_000
 # Skel-TNet (notebook 04). One C-RNN iteration (both passes, batch 16, T = 10) costs
 # ~0.25-0.37 s on one core of this machine (no AMX: bf16 does not pay), so the official
 # 15,000 per action is ~1.3 h a run. The cpu profile trains the short-term models only, each
-# C-RNN for 1,000 iterations: provisional, from the first points of the convergence curve
-# (the walking C-RNN's validation MoF10 is 1.248 / 1.154 / 1.154 / 1.090 at 250 / 500 /
-# 1,000 / 2,000: it falls again after the plateau, so 1,000 is likely short; revise it when
-# the curve reaches 15,000). Notebook 04 shows the whole curve. ~24 C-RNNs x 1,000 x 0.3 s
-# = 2 core-hours.
+# C-RNN for 2,000 iterations, read off the convergence curve (notebook 04 shows all of it):
+# the walking C-RNN's validation MoF10 is 1.248 / 1.154 / 1.154 / 1.090 / 1.089 / 1.089 /
+# 1.060 / 1.051 / 1.040 at 250 / 500 / 1k / 2k / 3k / 4k / 5k / 7.5k / 10k (zero-velocity
+# 1.354): flat from 2k to 4k, and the next 0.05 costs 2.5-5x the compute. ~24 C-RNNs x
+# 2,000 x 0.3 s = 4 core-hours.
 # Its 24 SkelNets (plain and spatial, 11 actions + CMU) are read at 5,000 iterations, not the
 # headline 15,000: stacked four at a time they cost ~70-80 ms a model-iteration with two jobs,
 # so 15k would be ~8 core-hours. 5k keeps most of the gain the headline budget measures (the
@@ -99,7 +99,7 @@ PAPER_CURVES = {"crnn": CRNN_CURVE,
                 "rrnn": Curve(rrnn.ITERATIONS, (1_000, 5_000, 10_000, 25_000, 50_000, 75_000)),
                 "css": Curve(css.ITERATIONS, (1_000, 2_000, 5_000, 10_000, 15_000))}
 CPU_RRNN_ITERATIONS = CPU_CSS_ITERATIONS = 1_000
-CPU_CRNN_ITERATIONS = 1_000
+CPU_CRNN_ITERATIONS = 2_000
 
 PROFILES = {
     "smoke": Profile("smoke", True, 60, (0,), ("srnn8", "win256"),
