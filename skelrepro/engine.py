@@ -104,8 +104,9 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
               progress: bool = True) -> None:
     """Train ``run`` to ``iterations`` (resuming from its checkpoint), keeping snapshots.
     ``stop_after`` ends early without a final checkpoint (tests use it to simulate a kill)."""
-    if run.noise_std:
-        raise ValueError(f"{run.label()}: input noise is applied by SkelNet's trainer only so far")
+    if run.noise_std and run.family == "merging":
+        raise ValueError(f"{run.label()}: a Merging network reads frozen predictions; input "
+                         "noise belongs to its upstream runs")
     if set(run.train.changes()) - {"batch_size"}:
         raise ValueError(f"{run.label()}: a {run.family} run's optimisation is its model config's "
                          f"(models/{run.family}.py); RunConfig.train sets only batch_size here")
@@ -114,10 +115,12 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
     # windows as long as the family's official code drew them (the C-RNN: 10 + T frames)
     sampler = TrainSampler(data, None if run.action == POOLED else run.action, run.t_out,
                            seed=run_seed(run, data_id, 0), source_len=run.model.observed)
-    # streams: 0 the sampler, 1 dropout (SkelNet: its input noise), 2 the initial weights
+    # streams: 0 the sampler, 1 dropout (SkelNet: its input noise), 2 the initial weights,
+    # 3 the input noise (Table 4)
     model = build(run, data_id, generator=torch.Generator().manual_seed(run_seed(run, data_id, 2)),
                   device=device, cache=cache).to(device)
     dropout = torch.Generator(device=device).manual_seed(run_seed(run, data_id, 1))
+    noise = np.random.RandomState(run_seed(run, data_id, 3))
     optimizer, schedule = model.configure_optimizer()
     start, log = 0, []
     ckpt_path = checkpoint_path(run, data_id, cache)
@@ -128,12 +131,17 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
         schedule.load_state_dict(ckpt["schedule"])
         sampler.load_state(ckpt["sampler"])
         dropout.set_state(ckpt["dropout"])
+        if "noise" in ckpt:  # checkpoints before input noise have none (and need none)
+            noise.set_state(ckpt["noise"])
         start, log = int(ckpt["iteration"]), list(ckpt["log"])
     write_config(run, data_id, cache)
     snapshots = set(snapshots) | {iterations}
 
     def draw() -> tuple[torch.Tensor, list[str]]:
         windows, actions = sampler.labelled_batch(run.train.batch_size)
+        if run.noise_std:  # on the observed frames, as SkelNet's trainer: targets stay clean
+            seen = windows[:, : run.model.observed]
+            seen += noise.normal(0.0, run.noise_std, seen.shape)
         return torch.as_tensor(windows, dtype=torch.float32, device=device), actions
 
     model.train()
@@ -161,7 +169,8 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
         if done % checkpoint_every == 0 or done == iterations:
             atomic_save({"iteration": done, "state": model.state_dict(),
                          "optimizer": optimizer.state_dict(), "schedule": schedule.state_dict(),
-                         "sampler": sampler.state(), "dropout": dropout.get_state(), "log": log},
+                         "sampler": sampler.state(), "dropout": dropout.get_state(),
+                         "noise": noise.get_state(), "log": log},
                         ckpt_path)
         if stop_after is not None and done >= stop_after:
             break

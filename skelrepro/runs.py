@@ -135,7 +135,8 @@ def snapshot_path(run: RunConfig, data_id: str, iteration: int, cache: Path | No
 
 def run_seed(run: RunConfig, data_id: str, stream: int) -> int:
     """The seed of one of a run's random streams: 0 the sampler; 1 SkelNet's input noise,
-    an engine model's dropout; 2 the initial weights (and SkelNet's dropout after them)."""
+    an engine model's dropout; 2 the initial weights (and SkelNet's dropout after them);
+    3 an engine model's input noise."""
     return zlib.crc32(f"{run.key(data_id)}/{stream}".encode())
 
 

@@ -161,3 +161,29 @@ def test_an_rrnn_run_trains_and_predicts_through_the_seam(synthetic_root, tmp_pa
     changed = obs.copy()
     changed[:, 0] += 1.0  # the encoder reads the first observed frame too
     assert not np.allclose(ex.run_predictor(run, did, 2)(changed, 10), pred)
+
+
+def test_engine_runs_train_on_noisy_observed_frames_and_clean_targets(synthetic_root, tmp_path, monkeypatch):
+    """Table 4's noise for every engine family: the observed frames of each training window
+    get N(0, std) from the run's own stream (checkpointed), the targets stay clean."""
+    from skelrepro.models.rrnn import RRNN
+    from skelrepro.protocol import TrainSampler
+    from skelrepro.runs import load_for_run
+    did = data_id(synthetic_root)
+    run = RunConfig("h36m", "walking", 10, family="rrnn", variant="rrnn", noise_std=0.5)
+    seen = []
+    loss = RRNN.loss
+    monkeypatch.setattr(RRNN, "loss", lambda self, w, *a, **k: (seen.append(w.clone()), loss(self, w, *a, **k))[1])
+    train_run(run, synthetic_root, did, 2, cache=tmp_path / "whole", progress=False)
+    sampler = TrainSampler(load_for_run(run, synthetic_root), "walking", 10, seed=run_seed(run, did, 0))
+    for batch in seen:
+        clean = torch.as_tensor(sampler.batch(16), dtype=torch.float32)
+        assert torch.equal(batch[:, 50:], clean[:, 50:])  # targets clean
+        assert 0.4 < (batch[:, :50] - clean[:, :50]).std() < 0.6  # observed frames noisy
+    train_run(run, synthetic_root, did, 2, cache=tmp_path / "killed", checkpoint_every=1, stop_after=1, progress=False)
+    train_run(run, synthetic_root, did, 2, cache=tmp_path / "killed", checkpoint_every=1, progress=False)
+    a, b = _state(run, did, 2, tmp_path / "whole"), _state(run, did, 2, tmp_path / "killed")
+    assert all(torch.equal(a[k], b[k]) for k in a)  # the noise stream resumes too
+    merging = dataclasses.replace(_merging_run(1), noise_std=0.1)
+    with pytest.raises(ValueError, match="frozen predictions"):
+        train_run(merging, synthetic_root, did, 1, cache=tmp_path / "m", progress=False)
