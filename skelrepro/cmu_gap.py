@@ -186,7 +186,8 @@ def nearest_reference(ctx: Context) -> tuple[pd.DataFrame, pd.DataFrame]:
     long-term, beside zero-velocity and the paper's SkelNet on the test windows (a baseline,
     not a selection: its k and match were chosen on validation), and its validation grid
     (MoF25 averaged over the actions with a held-out file; rows k, columns match)."""
-    table, grid = nearest_table(ctx.root, {"cmu": ctx.avail["cmu"]}, ctx.profile.protocols, (LONG,))
+    table, grid = nearest_table(ctx.root, {"cmu": ctx.avail["cmu"]}, ctx.profile.protocols, (LONG,),
+                                ctx.profile.nearest_grid)
     table = table[(table["metric"] == METRIC) & ~table["action"].isin(["average", "std"])]
     rows = []
     for _, r in table.iterrows():

@@ -17,7 +17,7 @@ from .context import Context
 from .data.specs import get_spec
 from .evaluation import evaluate
 from .experiments import (LONG_METRICS, SHORT_METRICS, TABLE2_METRICS, export_predictions,
-                          run_eval_data, run_predictor, split_curve)
+                          nearest_table, run_eval_data, run_predictor, split_curve)
 from .models import css, rrnn
 from .paper import T4_PARAMETERS
 from .plan import BASELINES, CURVE_RUNS, LONG, SHORT, TABLE2_ACTIONS, baseline_runs
@@ -129,6 +129,12 @@ def table2(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
             for r in _rows(ctx, ev, protocol, SHORT, TABLE2_METRICS, TABLE2_ACTIONS)
             if r["dataset"] == "h36m"]
     return attach_paper(pd.DataFrame(rows), "table2", PAPER_NAMES, real_data=not ctx.synthetic)
+
+
+def nearest(ctx: Context) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The nearest-neighbour continuation (nearest.py, ours, no training) per action at
+    both horizons, (k, match) chosen on validation per dataset and horizon; and the grid."""
+    return nearest_table(ctx.root, ctx.avail, protocols(ctx), (SHORT, LONG), ctx.profile.nearest_grid)
 
 
 def curves(ctx: Context) -> pd.DataFrame:

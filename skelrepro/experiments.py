@@ -98,10 +98,13 @@ NEAREST = "nearest neighbour (ours)"
 
 
 def nearest_table(root: str | Path, avail: dict[str, list[str]], protocols: tuple[str, ...],
-                  t_outs: tuple[int, ...] = (SHORT, LONG)) -> tuple[pd.DataFrame, pd.DataFrame]:
+                  t_outs: tuple[int, ...] = (SHORT, LONG),
+                  grid: tuple[tuple[int, ...], tuple[int, ...]] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The nearest-neighbour baseline (nearest.py) on every evaluable action, its (k, match)
     chosen per dataset and horizon on the validation files (the table's MoF averaged over
-    the actions that have one). Returns the table and the validation grid behind it."""
+    the actions that have one) among ``grid`` = (ks, matches) (None: nearest.GRID_K x
+    GRID_MATCH). Returns the table and the validation grid behind it."""
+    ks, matches = grid or (nearest.GRID_K, nearest.GRID_MATCH)
     rows, grids = [], []
     for dataset, actions in avail.items():
         for t_out in t_outs:
@@ -113,11 +116,12 @@ def nearest_table(root: str | Path, avail: dict[str, list[str]], protocols: tupl
             if not held:
                 raise DataError(f"{get_spec(dataset).title}: no action has a validation file "
                                 f"long enough for T = {t_out}")
-            grid = nearest.validation_grid(held, t_out, metrics[-1])
-            choice = nearest.choose(grid)
-            grids.append(grid.assign(dataset=dataset, t_out=t_out))
+            scores = nearest.validation_grid(held, t_out, metrics[-1], ks, matches)
+            choice = nearest.choose(scores)
+            grids.append(scores.assign(dataset=dataset, t_out=t_out))
             note = (f"{choice.label()}, chosen on validation ({metrics[-1]} averaged over the "
-                    f"held-out training files of {len(held)} actions); no training")
+                    f"held-out training files of {len(held)} actions, {len(ks) * len(matches)} "
+                    f"choices); no training")
             for action in actions:
                 data = eval_data(dataset, root, action)
                 predict = nearest.nearest_neighbour(data, action, choice)

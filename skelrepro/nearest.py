@@ -79,15 +79,76 @@ def nearest_neighbour(data: MotionData, action: str, choice: Choice) -> Predicto
     return predict
 
 
-def validation_grid(datasets: dict[str, MotionData], t_out: int, metric: str) -> pd.DataFrame:
+class GridNeighbours:
+    """``nearest_neighbour`` for every (k, match) of the grid at once: the distances of one
+    batch of windows to every library frame are computed once, frame by frame, and summed
+    over the match lengths (the matched runs of frames nest), and the nearest max(k) are
+    sorted once. ~60x less work than one predictor per grid point; the same neighbours
+    up to ties and float rounding of the distances (the grid only ranks choices; the chosen
+    one is then run by ``nearest_neighbour`` itself)."""
+
+    def __init__(self, data: MotionData, action: str, ks: tuple[int, ...] = GRID_K,
+                 matches: tuple[int, ...] = GRID_MATCH):
+        self.ks, self.matches = ks, matches
+        self.seqs = [data.normalize(data.train[s]) for s in library_ids(data, action)]
+        if not self.seqs:
+            raise ValueError(f"{data.spec.title} '{action}': no training sequence to match against")
+        self.title = f"{data.spec.title} '{action}'"
+        self.frames = np.concatenate(self.seqs).astype(np.float32)
+        self.starts = np.cumsum([0] + [len(s) for s in self.seqs[:-1]])
+        self._key, self._order = None, {}
+
+    def _ends(self, match: int, t_out: int) -> np.ndarray:
+        return np.concatenate([s + np.arange(match - 1, len(q) - t_out) for s, q in zip(self.starts, self.seqs)])
+
+    def _nearest(self, observed: np.ndarray, t_out: int) -> dict[int, np.ndarray]:
+        """match -> (W, up to max(k)) candidate ends, nearest first."""
+        key = (observed.tobytes(), t_out)
+        if key != self._key:
+            f = self.frames
+            norms, total, order = (f ** 2).sum(1), np.zeros((len(observed), len(f)), np.float32), {}
+            for j in range(max(self.matches)):  # observed frame 49 - j against library frame e - j
+                q = observed[:, -1 - j].astype(np.float32)
+                d = norms[None] - 2 * q @ f.T + (q ** 2).sum(1)[:, None]
+                if j < len(f):
+                    total[:, j:] += d[:, : len(f) - j]
+                if j + 1 in self.matches:
+                    ends = self._ends(j + 1, t_out)
+                    dist = total[:, ends]
+                    n = min(max(self.ks), len(ends))
+                    if n == 0:
+                        order[j + 1] = np.zeros((len(observed), 0), dtype=int)
+                        continue
+                    top = np.argpartition(dist, n - 1, axis=1)[:, :n]
+                    rank = np.argsort(np.take_along_axis(dist, top, 1), axis=1, kind="stable")
+                    order[j + 1] = ends[np.take_along_axis(top, rank, 1)]
+            self._key, self._order = key, order
+        return self._order
+
+    def predictor(self, choice: Choice) -> Predictor:
+        def predict(observed: np.ndarray, t_out: int) -> np.ndarray:
+            order = self._nearest(observed, t_out)[choice.match]
+            if order.shape[1] < choice.k:
+                raise TooFewCandidates(f"{self.title}: {order.shape[1]} candidate frames for "
+                                       f"k = {choice.k} at T = {t_out}")
+            near = order[:, : choice.k]
+            after = self.frames[near[..., None] + np.arange(1, t_out + 1)]
+            offsets = (after - self.frames[near][:, :, None]).mean(axis=1)
+            return observed[:, -1:].astype(np.float64) + offsets
+        return predict
+
+
+def validation_grid(datasets: dict[str, MotionData], t_out: int, metric: str,
+                    ks: tuple[int, ...] = GRID_K, matches: tuple[int, ...] = GRID_MATCH) -> pd.DataFrame:
     """``metric`` on the validation windows for every (k, match) of the grid and every
     action; ``datasets``: action -> its data loaded with the validation files held out."""
     rows = []
     for action, data in datasets.items():
-        for k in GRID_K:
-            for match in GRID_MATCH:
+        grid = GridNeighbours(data, action, ks, matches)
+        for k in ks:
+            for match in matches:
                 try:
-                    ev = evaluate(data, action, "val", t_out, nearest_neighbour(data, action, Choice(k, match)))
+                    ev = evaluate(data, action, "val", t_out, grid.predictor(Choice(k, match)))
                     value = ev.summary()[metric]
                 except TooFewCandidates:  # a small library: this (k, match) is not a choice
                     value = np.nan

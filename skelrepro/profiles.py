@@ -56,6 +56,9 @@ class Profile:
     css_iterations: int = css.ITERATIONS
     rrnn_horizons: tuple[int, ...] = (10, 25)
     baseline_protocols: tuple[str, ...] = ()  # the protocols notebook 08 reports (): ``protocols``
+    # the nearest-neighbour baseline's validation grid, (ks, matches) (None: the full one,
+    # nearest.GRID_K x GRID_MATCH); its choice is a search, so a budget
+    nearest_grid: tuple[tuple[int, ...], tuple[int, ...]] | None = None
 
     def budget(self, family: str) -> int:
         """The iterations notebooks 04 and 08 read a run of ``family`` at."""
@@ -109,7 +112,7 @@ PROFILES = {
                      crnn_iterations=10, merging_iterations=5, skeltnet_horizons=(10,),
                      rrnn_iterations=3, css_iterations=2, rrnn_horizons=(10,),
                      # CSS on 256 windows of every synthetic action: ~1.5 min of CI
-                     baseline_protocols=("srnn8",)),
+                     baseline_protocols=("srnn8",), nearest_grid=((1, 5), (1, 10))),
     # studies: 2,000 iterations per run (1/15 of the paper's), both readings of Table 4, a
     # budget set by compute: on a 2-core AVX-512 machine without AMX one SkelNet
     # model-iteration costs ~40-47 ms with two jobs, so each 1k of the ~200 study runs takes

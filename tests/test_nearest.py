@@ -59,3 +59,17 @@ def test_too_few_candidates_and_the_choice_skips_them():
                          dict(action="a", k=5, match=1, value=0.5), dict(action="b", k=5, match=1, value=np.nan),
                          dict(action="a", k=2, match=2, value=1.5), dict(action="b", k=2, match=2, value=2.0)])
     assert choose(grid) == Choice(k=2, match=2)  # (5, 1) is best on "a" but cannot serve "b"
+
+
+def test_the_grid_finds_the_same_neighbours_as_one_predictor_per_point():
+    from skelrepro.nearest import GRID_K, GRID_MATCH, GridNeighbours
+    rng = np.random.default_rng(5)
+    data = _data({(1, "a"): _walk(400, 6), (2, "a"): _walk(300, 7), (1, "b"): _walk(300, 8)})
+    observed = rng.normal(size=(4, 50, 3)).cumsum(axis=1)
+    grid = GridNeighbours(data, "a")
+    for k in GRID_K:
+        for match in GRID_MATCH:
+            expected = nearest_neighbour(data, "a", Choice(k, match))(observed, 10)
+            np.testing.assert_allclose(grid.predictor(Choice(k, match))(observed, 10), expected, atol=1e-4)
+    with pytest.raises(TooFewCandidates, match="toy 'a'"):
+        GridNeighbours(_data({(1, "a"): _walk(20, 4)}), "a").predictor(Choice(50, 5))(observed, 10)
