@@ -78,9 +78,9 @@ CPU_GAP_ITERATIONS = 10_000
 # 15,000 per action is ~1.3 h a run. The cpu profile trains the short-term models only, each
 # C-RNN for 2,000 iterations, read off the convergence curve (notebook 04 shows all of it):
 # the walking C-RNN's validation MoF10 is 1.248 / 1.154 / 1.154 / 1.090 / 1.089 / 1.089 /
-# 1.060 / 1.051 / 1.040 at 250 / 500 / 1k / 2k / 3k / 4k / 5k / 7.5k / 10k (zero-velocity
-# 1.354): flat from 2k to 4k, and the next 0.05 costs 2.5-5x the compute. ~24 C-RNNs x
-# 2,000 x 0.3 s = 4 core-hours.
+# 1.060 / 1.051 / 1.040 / 1.035 / 1.025 at 250 / 500 / 1k / 2k / 3k / 4k / 5k / 7.5k / 10k /
+# 12.5k / 15k (zero-velocity 1.354): flat from 2k to 4k, and the next 0.05 costs 2.5-5x the
+# compute (the official 15k is 0.065 below 2k). ~24 C-RNNs x 2,000 x 0.3 s = 4 core-hours.
 # Its 24 SkelNets (plain and spatial, 11 actions + CMU) are read at 5,000 iterations, not the
 # headline 15,000: stacked four at a time they cost ~70-80 ms a model-iteration with two jobs,
 # so 15k would be ~8 core-hours. 5k keeps most of the gain the headline budget measures (the
