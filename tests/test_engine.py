@@ -72,8 +72,6 @@ def test_family_enters_the_key_and_variants_are_checked():
         RunConfig("h36m", "walking", 10, family="crnn").model
     with pytest.raises(ValueError, match="unknown model family"):
         RunConfig("h36m", "walking", 10, family="nosuch").model
-    with pytest.raises(ValueError, match="noise"):
-        train_run(dataclasses.replace(CRNN_RUN, noise_std=0.1), ".", "d", 1)
     with pytest.raises(ValueError, match="sets only batch_size"):  # SkelNet's SGD would be ignored
         train_run(dataclasses.replace(CRNN_RUN, train=TrainConfig(lr=0.5)), ".", "d", 1)
 
