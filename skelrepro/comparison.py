@@ -55,12 +55,11 @@ def parameter_table() -> pd.DataFrame:
 
 
 def budget_note(ctx: Context, method: str) -> str:
-    run = next(r for (m, *_), r in baseline_runs(ctx.avail, ctx.profile.seeds[0], ctx.profile).items()
-               if m == method)
-    official = {"rrnn": "100,000", "css": "20,000"}[run.family]
+    family = BASELINES[method][0]
+    official = {"rrnn": rrnn.ITERATIONS, "css": css.ITERATIONS}[family]
     regime = ("one model per action" if method == "RRNN" else
               "one model on every action, pooled stats, 25 frames (short-term: its first 10)")
-    return (f"{regime}; {ctx.profile.budget(run.family):,} iterations (official {official}), "
+    return (f"{regime}; {ctx.profile.budget(family):,} iterations (official {official:,}), "
             f"{ctx.profile.name} profile; last model (no test-set selection)")
 
 

@@ -47,35 +47,51 @@ def library_ids(data: MotionData, action: str) -> list:
     return data.train_ids(action) or data.train_ids()
 
 
+class Library:
+    """``action``'s training sequences of ``data`` (library_ids; its validation sequences,
+    if held out, are not in it) as one array of normalized frames."""
+
+    def __init__(self, data: MotionData, action: str):
+        self.seqs = [data.normalize(data.train[s]) for s in library_ids(data, action)]
+        self.title = f"{data.spec.title} '{action}'"
+        if not self.seqs:
+            raise ValueError(f"{self.title}: no training sequence to match against")
+        self.frames = np.concatenate(self.seqs).astype(np.float32)
+        self.starts = np.cumsum([0] + [len(s) for s in self.seqs[:-1]])
+
+    def ends(self, match: int, t_out: int) -> np.ndarray:
+        """The last matched frame of every candidate: a full match behind it, t_out after."""
+        return np.concatenate([s + np.arange(match - 1, len(q) - t_out) for s, q in zip(self.starts, self.seqs)])
+
+    def check(self, candidates: int, k: int, t_out: int) -> None:
+        if candidates < k:
+            raise TooFewCandidates(f"{self.title}: {candidates} candidate frames for k = {k} at T = {t_out}")
+
+    def continuation(self, observed: np.ndarray, near: np.ndarray, t_out: int) -> np.ndarray:
+        """The last observed frame plus the mean motion after the (W, k) ``near`` ends."""
+        after = self.frames[near[..., None] + np.arange(1, t_out + 1)]  # (W, k, T, D)
+        offsets = (after - self.frames[near][:, :, None]).mean(axis=1)
+        return observed[:, -1:].astype(np.float64) + offsets
+
+
 def nearest_neighbour(data: MotionData, action: str, choice: Choice) -> Predictor:
-    """The predictor over ``action``'s training sequences of ``data`` (library_ids; its
-    validation sequences, if held out, are not in the library)."""
-    seqs = [data.normalize(data.train[s]) for s in library_ids(data, action)]
-    if not seqs:
-        raise ValueError(f"{data.spec.title} '{action}': no training sequence to match against")
-    frames = np.concatenate(seqs).astype(np.float32)
-    starts = np.cumsum([0] + [len(s) for s in seqs[:-1]])
-    m, libraries = choice.match, {}
+    """The predictor over ``action``'s Library."""
+    lib, m, keyed = Library(data, action), choice.match, {}
 
     def library(t_out: int):
-        # the last matched frame of every candidate: a full match behind it, t_out frames after
-        ends = np.concatenate([s + np.arange(m - 1, len(q) - t_out) for s, q in zip(starts, seqs)])
-        if len(ends) < choice.k:
-            raise TooFewCandidates(f"{data.spec.title} '{action}': {len(ends)} candidate frames for "
-                             f"k = {choice.k} at T = {t_out}")
-        keys = np.concatenate([frames[ends - m + 1 + j] for j in range(m)], axis=1)
+        ends = lib.ends(m, t_out)
+        lib.check(len(ends), choice.k, t_out)
+        keys = np.concatenate([lib.frames[ends - m + 1 + j] for j in range(m)], axis=1)
         return ends, keys, (keys ** 2).sum(1)
 
     def predict(observed: np.ndarray, t_out: int) -> np.ndarray:
-        if t_out not in libraries:
-            libraries[t_out] = library(t_out)
-        ends, keys, norms = libraries[t_out]
+        if t_out not in keyed:
+            keyed[t_out] = library(t_out)
+        ends, keys, norms = keyed[t_out]
         query = observed[:, -m:].reshape(len(observed), -1).astype(np.float32)
         dist = norms[None] - 2 * query @ keys.T  # + |query|^2, the same for every candidate
         near = ends[np.argpartition(dist, choice.k - 1, axis=1)[:, :choice.k]]  # (W, k)
-        after = frames[near[..., None] + np.arange(1, t_out + 1)]  # (W, k, T, D)
-        offsets = (after - frames[near][:, :, None]).mean(axis=1)
-        return observed[:, -1:].astype(np.float64) + offsets
+        return lib.continuation(observed, near, t_out)
     return predict
 
 
@@ -90,22 +106,14 @@ class GridNeighbours:
     def __init__(self, data: MotionData, action: str, ks: tuple[int, ...] = GRID_K,
                  matches: tuple[int, ...] = GRID_MATCH):
         self.ks, self.matches = ks, matches
-        self.seqs = [data.normalize(data.train[s]) for s in library_ids(data, action)]
-        if not self.seqs:
-            raise ValueError(f"{data.spec.title} '{action}': no training sequence to match against")
-        self.title = f"{data.spec.title} '{action}'"
-        self.frames = np.concatenate(self.seqs).astype(np.float32)
-        self.starts = np.cumsum([0] + [len(s) for s in self.seqs[:-1]])
+        self.lib = Library(data, action)
         self._key, self._order = None, {}
-
-    def _ends(self, match: int, t_out: int) -> np.ndarray:
-        return np.concatenate([s + np.arange(match - 1, len(q) - t_out) for s, q in zip(self.starts, self.seqs)])
 
     def _nearest(self, observed: np.ndarray, t_out: int) -> dict[int, np.ndarray]:
         """match -> (W, up to max(k)) candidate ends, nearest first."""
         key = (observed.tobytes(), t_out)
         if key != self._key:
-            f = self.frames
+            f = self.lib.frames
             norms, total, order = (f ** 2).sum(1), np.zeros((len(observed), len(f)), np.float32), {}
             for j in range(max(self.matches)):  # observed frame 49 - j against library frame e - j
                 q = observed[:, -1 - j].astype(np.float32)
@@ -113,7 +121,7 @@ class GridNeighbours:
                 if j < len(f):
                     total[:, j:] += d[:, : len(f) - j]
                 if j + 1 in self.matches:
-                    ends = self._ends(j + 1, t_out)
+                    ends = self.lib.ends(j + 1, t_out)
                     dist = total[:, ends]
                     n = min(max(self.ks), len(ends))
                     if n == 0:
@@ -128,13 +136,8 @@ class GridNeighbours:
     def predictor(self, choice: Choice) -> Predictor:
         def predict(observed: np.ndarray, t_out: int) -> np.ndarray:
             order = self._nearest(observed, t_out)[choice.match]
-            if order.shape[1] < choice.k:
-                raise TooFewCandidates(f"{self.title}: {order.shape[1]} candidate frames for "
-                                       f"k = {choice.k} at T = {t_out}")
-            near = order[:, : choice.k]
-            after = self.frames[near[..., None] + np.arange(1, t_out + 1)]
-            offsets = (after - self.frames[near][:, :, None]).mean(axis=1)
-            return observed[:, -1:].astype(np.float64) + offsets
+            self.lib.check(order.shape[1], choice.k, t_out)
+            return self.lib.continuation(observed, order[:, : choice.k], t_out)
         return predict
 
 
