@@ -1,6 +1,6 @@
 """Notebook 08: the trained baselines the paper compares SkelNet with, RRNN (Martinez et al.
 2017) and CSS (Li et al. 2018), through SkelNet's harness: the same data path, statistics,
-test windows and metric (their rows of Tables 1a, 1b and 2).
+test windows and metric (their rows of Tables 1a, 1b, 2 and 4).
 
 Each is trained as its own paper did (``plan.BASELINES``) and read at the profile's budget,
 last model, no selection on the test windows. CSS is one 25-frame model per dataset: its
@@ -16,11 +16,14 @@ from .baselines import zero_velocity
 from .context import Context
 from .data.specs import get_spec
 from .evaluation import evaluate
-from .experiments import (LONG_METRICS, SHORT_METRICS, TABLE2_METRICS, export_predictions,
-                          nearest_table, run_eval_data, run_predictor, split_curve)
+from . import nearest as nn
+from .experiments import (LONG_METRICS, NEAREST, SHORT_METRICS, TABLE2_METRICS, eval_data,
+                          export_predictions, nearest_table, run_eval_data, run_predictor,
+                          split_curve)
 from .models import css, rrnn
 from .paper import T4_PARAMETERS
-from .plan import BASELINES, CURVE_RUNS, LONG, SHORT, TABLE2_ACTIONS, baseline_runs
+from .plan import (BASELINES, CURVE_RUNS, LONG, NOISE_LEVELS, SHORT, TABLE2_ACTIONS,
+                   baseline_noise_runs, baseline_runs, noise_std)
 from .tables import attach_paper, summary_rows, with_aggregates
 
 OURS = {"RRNN": "RRNN, Residual (SA) (ours)", "CSS": "CSS (ours)"}
@@ -160,3 +163,61 @@ def export(ctx: Context, evals: dict, t_out: int) -> list:
             paths += export_predictions(pairs, ctx.out_dir, table, method=OURS[method])
     return paths
 
+
+
+def nearest_choices(nearest_grid: pd.DataFrame, t_out: int = LONG) -> dict[str, nn.Choice]:
+    """dataset -> the nearest neighbour's (k, match) at ``t_out``, as its Table 1 rows chose
+    it on validation (``nearest_grid``: the grid nearest() returns)."""
+    at = nearest_grid[nearest_grid.t_out == t_out]
+    return {dataset: nn.choose(grid) for dataset, grid in at.groupby("dataset")}
+
+
+def noise_evaluations(ctx: Context, protocol: str, choices: dict[str, nn.Choice]) -> dict[tuple, dict]:
+    """(method, level) -> {(dataset, action): Evaluation} under Table 4's protocol (long-term,
+    noise of std = level on the observed frames of every test window) for each baseline the
+    profile trains with noise (plan.baseline_noise_runs: trained with the same noise), the
+    nearest neighbour (``choices``: nearest_choices(), its library clean) and zero-velocity.
+    Each model is loaded once (a CSS model serves all its actions)."""
+    out: dict[tuple, dict] = {}
+    loaded: tuple = (None, None)
+    for (method, dataset, action, level), run in baseline_noise_runs(
+            ctx.avail, ctx.profile.seeds[0], ctx.profile).items():
+        if loaded[0] != run:
+            loaded = run, run_predictor(run, ctx.data_id, ctx.profile.budget(run.family), ctx.device)
+        out.setdefault((OURS[method], level), {})[(dataset, action)] = evaluate(
+            run_eval_data(run, ctx.root, action), action, protocol, LONG, loaded[1], run.noise_std)
+    for level in (0.0,) + NOISE_LEVELS:
+        sigma = noise_std(level, "std")
+        for dataset, actions in ctx.avail.items():
+            for action in actions:
+                data = eval_data(dataset, ctx.root, action)
+                predict = nn.nearest_neighbour(data, action, choices[dataset])
+                for method, f in ((NEAREST, predict), (ZV, zero_velocity)):
+                    out.setdefault((method, level), {})[(dataset, action)] = evaluate(
+                        data, action, protocol, LONG, f, sigma)
+    return out
+
+
+def _noise_note(ctx: Context, method: str, sigma: float, choice: nn.Choice) -> str:
+    if method in PAPER_NAMES:
+        return (f"noise std {sigma:.3f} on the inputs in training and test (targets clean); "
+                f"{budget_note(ctx, PAPER_NAMES[method])}")
+    where = f"noise std {sigma:.3f} on the observed frames; no training"
+    return where if method == ZV else f"{where}; {choice.label()} (Table 1(a)'s choice, on clean validation)"
+
+
+def table4(ctx: Context, evals: dict[str, dict], choices: dict[str, nn.Choice]) -> pd.DataFrame:
+    """The baselines' rows of Table 4 (metric ``noise <level>``: long-term MoF with that noise),
+    beside the paper's published averages. ``evals``: protocol -> noise_evaluations()."""
+    metric = LONG_METRICS[-1]
+    rows = []
+    for protocol, by_method in evals.items():
+        for (method, level), by_action in by_method.items():
+            sigma = noise_std(level, "std")
+            for (dataset, action), ev in by_action.items():
+                rows += summary_rows(dataset, protocol, method, action,
+                                     {f"noise {level}": ev.summary()[metric]}, LONG, len(ev.windows),
+                                     (f"noise {level}",),
+                                     note=_noise_note(ctx, method, sigma, choices[dataset]))
+    return attach_paper(with_aggregates(rows), "table4", PAPER_NAMES, real_data=not ctx.synthetic,
+                        published_averages=True)

@@ -97,7 +97,7 @@ SKELTNET = {
 
 # Every job name jobs() knows, in the order the notebooks use them
 TABLES = ("skelnet", "table3", "table3_budget", "table4", "table4_variance", "cmu_gap",
-          "crnn_curve", "skeltnet", "rrnn_curve", "css_curve", "baselines")
+          "crnn_curve", "skeltnet", "rrnn_curve", "css_curve", "baselines", "table4_baselines")
 
 
 @dataclass(frozen=True)
@@ -225,6 +225,30 @@ def baseline_runs(avail: dict[str, list[str]], seed: int, profile: Profile) -> d
     return out
 
 
+def baseline_noise_runs(avail: dict[str, list[str]], seed: int, profile: Profile) -> dict[tuple, RunConfig]:
+    """(method, dataset, action, level) -> run for the baselines' rows of Table 4: each of
+    ``profile.noise_baselines`` long-term, trained and tested with input noise of std =
+    the table's value (the official code's reading, SkelNet's headline rows), at every
+    NOISE_LEVELS value and 0 (the clean run; CSS's is the run of its Table 1 rows). RRNN on
+    every evaluable H3.6M action (the paper has no CMU RRNN), CSS's one model per dataset."""
+    out: dict[tuple, RunConfig] = {}
+    for level in (0.0,) + NOISE_LEVELS:
+        sigma = noise_std(level, "std")
+        if "RRNN" in profile.noise_baselines:
+            family, variant = BASELINES["RRNN"]
+            for action in avail.get("h36m", []):
+                out[("RRNN", "h36m", action, level)] = headline_run(
+                    "h36m", action, LONG, seed, family=family, variant=variant, noise_std=sigma)
+        if "CSS" in profile.noise_baselines:
+            family, variant = BASELINES["CSS"]
+            for dataset in ("h36m", "cmu"):
+                if avail.get(dataset):
+                    run = headline_run(dataset, POOLED, LONG, seed, family=family, variant=variant,
+                                       noise_std=sigma)
+                    out.update({("CSS", dataset, a, level): run for a in avail[dataset]})
+    return out
+
+
 TABLE2_ACTIONS = ("eating", "smoking", "discussion")
 
 
@@ -291,8 +315,9 @@ def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
             if run.action == POOLED and avail.get(run.dataset) or run.action in avail.get(run.dataset, []):
                 curve = profile.curves[family]
                 out.append(Job(table, (run,), curve.iterations, curve.snapshots))
-        elif table == "baselines":
-            runs = dict.fromkeys(baseline_runs(avail, seed[0], profile).values())
+        elif table in ("baselines", "table4_baselines"):
+            plan = baseline_runs if table == "baselines" else baseline_noise_runs
+            runs = dict.fromkeys(plan(avail, seed[0], profile).values())
             for family in ("rrnn", "css"):
                 if mine := tuple(r for r in runs if r.family == family):
                     out.append(Job(table, mine, profile.budget(family)))

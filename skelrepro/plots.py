@@ -181,9 +181,17 @@ def plot_prediction(observed: np.ndarray, target: np.ndarray, pred: np.ndarray, 
 PAPER_COLOURS = {"RRNN": "C2", "CSS": "C3", "SkelNet": "C4"}
 
 
+def _method_colour(method: str) -> str:
+    """Our row of a method in the colour of the paper's (zero-velocity C1, others C0)."""
+    if method.startswith("zero-velocity"):
+        return "C1"
+    return next((c for paper, c in PAPER_COLOURS.items() if method.startswith(paper)), "C0")
+
+
 def plot_noise(curves: pd.DataFrame, paper: dict | None = None, title: str = "") -> plt.Figure:
     """Table 4 as a figure: error against noise level, one panel per dataset, one line per
-    method (ours solid; ``paper``: {dataset: {method: {level: value}}} as dashed markers)."""
+    method (ours solid, a method's paper row in its colour as dashed markers: ``paper``
+    {dataset: {method: {level: value}}}); the value-as-variance reading dotted."""
     datasets = list(dict.fromkeys(curves["dataset"]))
     fig, axes = plt.subplots(1, len(datasets), figsize=(5 * len(datasets), 3.6), squeeze=False)
     for ax, dataset in zip(axes[0], datasets):
@@ -191,7 +199,7 @@ def plot_noise(curves: pd.DataFrame, paper: dict | None = None, title: str = "")
         for method, grp in sel.groupby("method", sort=False):
             baseline = method.startswith("zero-velocity")
             ax.plot(grp.level, grp.value, "s" if baseline else "o", label=method,
-                    color="C1" if baseline else "C0", ls=":" if "variance" in method else "-",
+                    color=_method_colour(method), ls=":" if "variance" in method else "-",
                     alpha=0.6 if "variance" in method else 1.0)
         for method, values in (paper or {}).get(dataset, {}).items():  # one colour per method
             ax.plot(list(values), list(values.values()), "x--", color=PAPER_COLOURS.get(method, "C7"),

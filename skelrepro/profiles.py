@@ -56,6 +56,9 @@ class Profile:
     css_iterations: int = css.ITERATIONS
     rrnn_horizons: tuple[int, ...] = (10, 25)
     baseline_protocols: tuple[str, ...] = ()  # the protocols notebook 08 reports (): ``protocols``
+    # the trained baselines whose Table 4 rows notebook 08 trains (plan.baseline_noise_runs),
+    # each at its family's budget
+    noise_baselines: tuple[str, ...] = ("RRNN", "CSS")
     # the nearest-neighbour baseline's validation grid, (ks, matches) (None: the full one,
     # nearest.GRID_K x GRID_MATCH); its choice is a search, so a budget
     nearest_grid: tuple[tuple[int, ...], tuple[int, ...]] | None = None
@@ -112,7 +115,10 @@ PROFILES = {
                      crnn_iterations=10, merging_iterations=5, skeltnet_horizons=(10,),
                      rrnn_iterations=3, css_iterations=2, rrnn_horizons=(10,),
                      # CSS on 256 windows of every synthetic action: ~1.5 min of CI
-                     baseline_protocols=("srnn8",), nearest_grid=((1, 5), (1, 10))),
+                     baseline_protocols=("srnn8",), nearest_grid=((1, 5), (1, 10)),
+                     # Table 4's CSS rows would be 6 more CSS runs (~1 min of CI); its
+                     # noise path is the engine's, tested on its own (tests/test_engine.py)
+                     noise_baselines=("RRNN",)),
     # studies: 2,000 iterations per run (1/15 of the paper's), both readings of Table 4, a
     # budget set by compute: on a 2-core AVX-512 machine without AMX one SkelNet
     # model-iteration costs ~40-47 ms with two jobs, so each 1k of the ~200 study runs takes

@@ -18,7 +18,7 @@ SOURCES = {
     "Table 1(b)": ("table1b", "table1b_skeltnet", "table1b_baselines"),
     "Table 2": ("table2", "table2_skeltnet", "table2_baselines"),
     "Table 3": ("table3",),
-    "Table 4": ("table4",),
+    "Table 4": ("table4", "table4_baselines"),
     "Table 5": ("table5",),
     "Table 6": ("table6",),
 }

@@ -18,6 +18,10 @@ from skelrepro.models.css import CSS, PADDING, VARIANTS, parameter_count
 from skelrepro.runs import POOLED, RunConfig, snapshot_path
 
 
+# Fewer filters and a smaller code: the same graph and updates at a fraction of the cost
+NARROW = dict(filters=2, d_filters=2, code=16)
+
+
 def _model(variant="css", dataset="h36m", seed=0, **changes) -> CSS:
     config = dataclasses.replace(VARIANTS[variant], **changes)
     dim = len(get_spec(dataset).used_dims)
@@ -101,7 +105,7 @@ def _changed(before, ps):
 
 
 def test_each_update_steps_only_its_network():
-    model = _model()
+    model = _model(**NARROW)
     opt, _ = model.configure_optimizer()
     gen, disc = model.generator_parameters(), model.discriminator_parameters()
     x, labels = torch.randn(4, 75, 54), model.labels(["walking", "eating", "walking", "sitting"])
@@ -126,7 +130,9 @@ def test_without_the_gan_term_the_discriminator_never_moves():
 
 
 def test_a_css_run_resumes_bit_exactly_and_predicts_through_the_seam(synthetic_root, tmp_path, monkeypatch):
-    run = RunConfig("h36m", POOLED, 25, family="css", variant="css")
+    # the official graph, narrowed: the full one checkpoints ~200 MB per save (2 minutes of CI)
+    monkeypatch.setitem(VARIANTS, "css_narrow", dataclasses.replace(VARIANTS["css"], **NARROW))
+    run = RunConfig("h36m", POOLED, 25, family="css", variant="css_narrow")
     did = data_id(synthetic_root)
     whole, killed = tmp_path / "whole", tmp_path / "killed"
     train_run(run, synthetic_root, did, 2, cache=whole, checkpoint_every=1, progress=False)

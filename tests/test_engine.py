@@ -20,17 +20,21 @@ from skelrepro.checkpoints import resume_iteration
 from skelrepro.data.io import DataError
 from skelrepro.data.manifest import data_id
 from skelrepro.engine import train_run
+from skelrepro.models import crnn
 from skelrepro.runs import RunConfig, TrainConfig, Upstream, run_seed, snapshot_path
 from skelrepro.train import train_runs
 
 CRNN_RUN = RunConfig("h36m", "walking", 10, family="crnn", variant="crnn")
+CRNN_NARROW = dict(hidden=64, projection=64, fc=32)
 
 
 def _state(run, did, it, cache):
     return torch.load(snapshot_path(run, did, it, cache))["state"]
 
 
-def test_a_killed_crnn_run_resumes_to_the_same_weights(synthetic_root, tmp_path):
+def test_a_killed_crnn_run_resumes_to_the_same_weights(synthetic_root, tmp_path, monkeypatch):
+    # the same cell and loss, narrowed (the 1024-unit GRU's checkpoints dominate the time)
+    monkeypatch.setitem(crnn.VARIANTS, "crnn", dataclasses.replace(crnn.VARIANTS["crnn"], **CRNN_NARROW))
     did = data_id(synthetic_root)
     whole, killed = tmp_path / "whole", tmp_path / "killed"
     train_run(CRNN_RUN, synthetic_root, did, 6, cache=whole, checkpoint_every=2, progress=False)

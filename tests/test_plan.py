@@ -6,7 +6,7 @@ import pytest
 from skelrepro.data.manifest import data_id
 from skelrepro.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION, CMU_GAP_REFERENCE, COMBINED,
                             COMBINED_PER_ACTION, NOISE_LEVELS, TABLES,
-                            baseline_runs, cmu_gap_runs, jobs, noise_std, reading_iterations,
+                            baseline_noise_runs, baseline_runs, cmu_gap_runs, jobs, noise_std, reading_iterations,
                             skeltnet_runs)
 from skelrepro.profiles import PROFILES
 from skelrepro.runs import RunConfig
@@ -138,6 +138,25 @@ def test_baselines_train_as_their_papers_did(name):
     assert {f: j.iterations for f, j in planned.items()} == {"rrnn": profile.rrnn_iterations,
                                                              "css": profile.css_iterations}
     assert len(planned["css"].runs) == 2  # one run behind every CSS row of a dataset
+
+
+@pytest.mark.parametrize("name", PROFILES)
+def test_table4_baselines_train_with_the_noise_they_are_tested_with(name):
+    profile = PROFILES[name]
+    runs = baseline_noise_runs(AVAIL, 0, profile)
+    levels = (0.0, *NOISE_LEVELS)
+    assert {k for k in runs if k[0] == "RRNN"} == {("RRNN", "h36m", a, lv) for a in AVAIL["h36m"] for lv in levels}
+    assert {k[:3] for k in runs if k[0] == "CSS"} == {("CSS", d, a) for d, acts in AVAIL.items() for a in acts}
+    assert all(r.t_out == 25 and r.noise_std == noise_std(k[3], "std") for k, r in runs.items())
+    # level 0 is the clean model: CSS's is the run behind its Table 1 rows
+    clean_css = {r for k, r in runs.items() if k[0] == "CSS" and k[3] == 0.0}
+    assert clean_css == {r for k, r in baseline_runs(AVAIL, 0, profile).items() if k[0] == "CSS"}
+    planned = {j.runs[0].family: j for j in jobs(("table4_baselines",), AVAIL, profile)}
+    assert len(planned["css"].runs) == len(AVAIL) * len(levels)
+    assert {f: j.iterations for f, j in planned.items()} == {"rrnn": profile.rrnn_iterations,
+                                                             "css": profile.css_iterations}
+    css_only = dataclasses.replace(profile, noise_baselines=("CSS",))
+    assert {k[0] for k in baseline_noise_runs(AVAIL, 0, css_only)} == {"CSS"}
 
 
 @pytest.mark.parametrize("name", PROFILES)
