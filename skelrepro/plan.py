@@ -93,6 +93,8 @@ SKELTNET = {
     "Skel-TNet": ("merging", "merging", ("spatial", "C-RNN")),
     "w/o T": ("merging", "merging_without_t", ("spatial",)),  # Table 6
     "w/o S": ("merging", "merging_without_s", ("C-RNN",)),
+    # ours, beside Table 6: the official code's flattening, which mixes the samples of a batch
+    "official flattening": ("merging", "merging_official_flatten", ("spatial", "C-RNN")),
 }
 
 # Every job name jobs() knows, in the order the notebooks use them

@@ -28,7 +28,8 @@ AVERAGE = "w/o M"  # Table 6: the two components averaged, nothing trained
 OURS = {"SkelNet": METHOD, "Skel-TNet": "Skel-TNet (ours)", "C-RNN": "C-RNN (ours)",
         "spatial": "spatial SkelNet, long prior (ours)",
         "C-RNN (sampling-based loss)": "C-RNN, sampling-based loss (ours)",
-        "w/o T": "w/o T (ours)", "w/o S": "w/o S (ours)", AVERAGE: "w/o M (ours)"}
+        "w/o T": "w/o T (ours)", "w/o S": "w/o S (ours)", AVERAGE: "w/o M (ours)",
+        "official flattening": "Skel-TNet, the official code's flattening (ours)"}
 ZV = "zero-velocity"
 # our method names -> the paper's, for the tables that print Skel-TNet beside SkelNet
 BESIDE_SKELNET = {OURS["Skel-TNet"]: "Skel-TNet", METHOD: "SkelNet"}
@@ -119,8 +120,9 @@ def table5(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
 
 def table6(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
     """Table 6: the average short-term MoF of Skel-TNet and its ablations over every
-    action, and the two jointly-trained rows as the paper's numbers only."""
-    labels = ("Skel-TNet", "w/o T", "w/o S", AVERAGE)
+    action, the two jointly-trained rows as the paper's numbers only, and ours: Skel-TNet
+    with the official code's flattening (it mixes the samples of a batch)."""
+    labels = ("Skel-TNet", "w/o T", "w/o S", AVERAGE, "official flattening")
     rows = [r for protocol, ev in evals.items()
             for r in _rows(ctx, ev, protocol, labels, SHORT, ("MoF10",))]
     df = with_aggregates(rows)

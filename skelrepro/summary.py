@@ -14,14 +14,16 @@ import pandas as pd
 
 # paper table -> the result tables that hold its rows (notebooks 02-05, 08)
 SOURCES = {
-    "Table 1(a)": ("table1a", "table1a_skeltnet", "table1a_baselines"),
-    "Table 1(b)": ("table1b", "table1b_skeltnet", "table1b_baselines"),
+    "Table 1(a)": ("table1a", "table1a_skeltnet", "table1a_baselines", "table1_nearest"),
+    "Table 1(b)": ("table1b", "table1b_skeltnet", "table1b_baselines", "table1_nearest"),
     "Table 2": ("table2", "table2_skeltnet", "table2_baselines"),
     "Table 3": ("table3",),
     "Table 4": ("table4", "table4_baselines"),
     "Table 5": ("table5",),
     "Table 6": ("table6",),
 }
+# a result table that holds both horizons (the nearest neighbour's) gives each its own
+HORIZON = {"Table 1(a)": 25, "Table 1(b)": 10}
 CLOSE = 0.05  # "within" threshold of the verdicts, in radians
 # the figure colours a cell by its method; the ablation tables' rows are variants of one
 GROUPS = {"Table 3": "SkelNet variants (Table 3)", "Table 6": "Skel-TNet ablations (Table 6)"}
@@ -36,7 +38,10 @@ def load(out_dir: str | Path) -> tuple[dict[str, pd.DataFrame], list[str]]:
         for name in names:
             path = folder / f"{name}.csv"
             if path.is_file():
-                frames.append(pd.read_csv(path).assign(source=name))
+                df = pd.read_csv(path).assign(source=name)
+                if table in HORIZON and "t_out" in df:
+                    df = df[df["t_out"] == HORIZON[table]]
+                frames.append(df)
             else:
                 missing.append(name)
         if frames:

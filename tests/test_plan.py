@@ -116,6 +116,7 @@ def test_skeltnet_merges_snapshots_that_earlier_jobs_keep(name):
     if name == "cpu":  # the Skel-TNet tables read the headline runs at an earlier snapshot
         assert profile.budget("skelnet") == 5_000 < profile.iterations
     assert without_t.upstream == full.upstream[:1]
+    assert runs[("official flattening", "h36m", "walking", t)].upstream == full.upstream
     # Table 5's SkelNet row is the headline run of Table 1(b): one run in the cache
     assert runs[("SkelNet", "h36m", "walking", t)] == RunConfig("h36m", "walking", t)
     assert runs[("spatial", "cmu", "all", t)].stats == "pooled"
@@ -142,7 +143,7 @@ def test_baselines_train_as_their_papers_did(name):
 
 @pytest.mark.parametrize("name", PROFILES)
 def test_table4_baselines_train_with_the_noise_they_are_tested_with(name):
-    profile = PROFILES[name]
+    profile = dataclasses.replace(PROFILES[name], noise_baselines=("RRNN", "CSS"))
     runs = baseline_noise_runs(AVAIL, 0, profile)
     levels = (0.0, *NOISE_LEVELS)
     assert {k for k in runs if k[0] == "RRNN"} == {("RRNN", "h36m", a, lv) for a in AVAIL["h36m"] for lv in levels}

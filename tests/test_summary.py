@@ -27,3 +27,13 @@ def test_cells_and_layout(tmp_path):
     assert layout.loc["SkelNet (ours)", ("MoF25", "walking")] == "0.750 (0.69)"
     assert layout.loc["SkelNet (ours)", ("MoF25", "eating")] == "0.700"
     assert "ours above the paper in 2 of 2" in summary.verdict_text(c)
+
+
+def test_a_table_of_both_horizons_gives_each_table_its_own(tmp_path):
+    rows = [dict(dataset="cmu", protocol="srnn8", method="nearest neighbour (ours)", action="walking",
+                 metric=m, value=v, paper=np.nan, delta=np.nan, t_out=t)
+            for m, v, t in (("MoF10", 0.4, 10), ("MoF25", 0.6, 25))]
+    (tmp_path / "tables").mkdir()
+    pd.DataFrame(rows).to_csv(tmp_path / "tables" / "table1_nearest.csv", index=False)
+    found, _ = summary.load(tmp_path)
+    assert list(found["Table 1(a)"].metric) == ["MoF25"] and list(found["Table 1(b)"].metric) == ["MoF10"]
