@@ -211,9 +211,14 @@ def test_exported_predictions_rescore_to_the_table(synthetic_root, tmp_path, mon
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 
 
-@pytest.mark.parametrize("table,metric", [("table1a", "MoF25"), ("table1b", "MoF10")])
-def test_committed_predictions_rescore_to_committed_tables(table, metric):
-    folder = RESULTS / "predictions" / table
+@pytest.mark.parametrize("folder,table,metric", [
+    ("table1a", "table1a", "MoF25"), ("table1b", "table1b", "MoF10"),
+    ("table1a_skeltnet", "table1a_skeltnet", "MoF25"), ("table1b_skeltnet", "table1b_skeltnet", "MoF10"),
+    ("table1a_rrnn", "table1a_baselines", "MoF25"), ("table1b_rrnn", "table1b_baselines", "MoF10"),
+    ("table1a_css", "table1a_baselines", "MoF25"), ("table1b_css", "table1b_baselines", "MoF10"),
+])
+def test_committed_predictions_rescore_to_committed_tables(folder, table, metric):
+    folder = RESULTS / "predictions" / folder
     if not folder.is_dir():
         pytest.skip(f"{folder} not generated yet (python -m skelrepro.reproduce --profile cpu ...)")
     df = pd.read_csv(RESULTS / "tables" / f"{table}.csv")
