@@ -164,7 +164,6 @@ def export(ctx: Context, evals: dict, t_out: int) -> list:
     return paths
 
 
-
 def nearest_choices(nearest_grid: pd.DataFrame, t_out: int = LONG) -> dict[str, nn.Choice]:
     """dataset -> the nearest neighbour's (k, match) at ``t_out``, as its Table 1 rows chose
     it on validation (``nearest_grid``: the grid nearest() returns)."""
