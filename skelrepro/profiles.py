@@ -104,6 +104,11 @@ CPU_CURVES = {"crnn": CRNN_CURVE,
 PAPER_CURVES = {"crnn": CRNN_CURVE,
                 "rrnn": Curve(rrnn.ITERATIONS, (1_000, 5_000, 10_000, 25_000, 50_000, 75_000)),
                 "css": Curve(css.ITERATIONS, (1_000, 2_000, 5_000, 10_000, 15_000))}
+# Table 4's baseline rows (job table4_baselines) train each baseline again at every noise
+# level at the same budgets, long-term: 44 RRNN runs (11 actions x 4 levels, the clean
+# long-term one included) and 6 CSS runs (its clean ones are Table 1's). Measured on a 2-core
+# AMX machine with other trainings sharing the cores: an RRNN iteration at T = 25 ~0.74 s, a
+# CSS one ~3.5 s, so at 1,000 iterations ~9 + ~6 core-hours, the largest job of the cpu profile.
 CPU_RRNN_ITERATIONS = CPU_CSS_ITERATIONS = 1_000
 CPU_CRNN_ITERATIONS = 2_000
 
