@@ -108,7 +108,10 @@ PAPER_CURVES = {"crnn": CRNN_CURVE,
 # level at the same budgets, long-term: 44 RRNN runs (11 actions x 4 levels, the clean
 # long-term one included) and 6 CSS runs (its clean ones are Table 1's). Measured on a 2-core
 # AMX machine with other trainings sharing the cores: an RRNN iteration at T = 25 ~0.74 s, a
-# CSS one ~3.5 s, so at 1,000 iterations ~9 + ~6 core-hours, the largest job of the cpu profile.
+# CSS one ~3.5 s, so at 1,000 iterations ~9 + ~6 core-hours. The cpu profile trains CSS's rows
+# only: one model per dataset serves every action of both datasets, and CSS is the baseline
+# the paper puts closest to SkelNet under noise (1.26 against 1.24 at 0.1 on H3.6M; RRNN
+# 1.65). RRNN's rows come with the paper profile.
 CPU_RRNN_ITERATIONS = CPU_CSS_ITERATIONS = 1_000
 CPU_CRNN_ITERATIONS = 2_000
 
@@ -141,7 +144,8 @@ PROFILES = {
                    curves=CPU_CURVES, crnn_iterations=CPU_CRNN_ITERATIONS,
                    skeltnet_skelnet_iterations=CPU_SKELTNET_SKELNET_ITERATIONS,
                    skeltnet_horizons=(10,), rrnn_iterations=CPU_RRNN_ITERATIONS,
-                   css_iterations=CPU_CSS_ITERATIONS, rrnn_horizons=(10,)),
+                   css_iterations=CPU_CSS_ITERATIONS, rrnn_horizons=(10,),
+                   noise_baselines=("CSS",)),
     "paper": Profile("paper", False, PAPER_ITERATIONS, (0,), ("srnn8", "win256"),
                      snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
                      study_iterations=PAPER_ITERATIONS,
