@@ -80,16 +80,18 @@ def test_family_enters_the_key_and_variants_are_checked():
         train_run(dataclasses.replace(CRNN_RUN, train=TrainConfig(lr=0.5)), ".", "d", 1)
 
 
-def _merging_run(iteration: int, variant: str = "merging") -> RunConfig:
-    spatial = RunConfig("h36m", "walking", 10, variant="long_prior")
-    return RunConfig("h36m", "walking", 10, family="merging", variant=variant,
-                     upstream=(Upstream(spatial, iteration), Upstream(CRNN_RUN, iteration)))
+def _merging_run(iteration: int, variant: str = "merging", t_out: int = 10) -> RunConfig:
+    spatial = RunConfig("h36m", "walking", t_out, variant="long_prior")
+    temporal = dataclasses.replace(CRNN_RUN, t_out=t_out)
+    return RunConfig("h36m", "walking", t_out, family="merging", variant=variant,
+                     upstream=(Upstream(spatial, iteration), Upstream(temporal, iteration)))
 
 
-def test_merging_trains_on_its_frozen_upstream_snapshots(synthetic_root, tmp_path, monkeypatch):
+@pytest.mark.parametrize("t_out", [10, 25])  # short-term (the cpu profile's) and long-term
+def test_merging_trains_on_its_frozen_upstream_snapshots(synthetic_root, tmp_path, monkeypatch, t_out):
     monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
     did = data_id(synthetic_root)
-    merging = _merging_run(3)
+    merging = _merging_run(3, t_out=t_out)
     with pytest.raises(DataError, match="no snapshot of long_prior h36m/walking"):
         train_run(merging, synthetic_root, did, 4, progress=False)
     train_runs([u.run for u in merging.upstream], synthetic_root, did, 3, progress=False)
@@ -102,10 +104,11 @@ def test_merging_trains_on_its_frozen_upstream_snapshots(synthetic_root, tmp_pat
     assert all(torch.equal(before[k], after[k]) for k in before)  # the upstream stayed frozen
     # the merged prediction is the network applied to the two upstream predictions
     obs = torch.randn(2, 50, 54)
-    p_s, p_t = (ex.engine.forecast(ex.engine.load_snapshot(u.run, did, 3))(obs, 10) for u in merging.upstream)
+    p_s, p_t = (ex.engine.forecast(ex.engine.load_snapshot(u.run, did, 3))(obs, t_out) for u in merging.upstream)
     with torch.no_grad():
-        np.testing.assert_allclose(ex.run_predictor(merging, did, 4)(obs.double().numpy(), 10),
-                                   model(p_s, p_t).double().numpy(), rtol=1e-6)
+        merged = ex.run_predictor(merging, did, 4)(obs.double().numpy(), t_out)
+        assert merged.shape == (2, t_out, 54)
+        np.testing.assert_allclose(merged, model(p_s, p_t).double().numpy(), rtol=1e-6)
 
 
 def test_upstream_runs_and_their_iterations_enter_the_key():
