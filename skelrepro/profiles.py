@@ -95,9 +95,13 @@ CRNN_CURVE = Curve(crnn.ITERATIONS, (250, 500, 1_000, 2_000, 3_000, 4_000, 5_000
 # The baselines (notebook 08). RRNN: ~0.8 s an iteration on one core (49 + T steps of a
 # GRU-1024, bound by reading its weights), 100,000 officially: ~22 h a run. CSS: ~2.5-3.5 s
 # (a discriminator and a generator update; 25 steps of the short-term encoder), 20,000
-# officially: ~17 h. The cpu curves stop at 5,000 and 2,000 (about 1.1 h and 1.6 h); the
-# cpu budgets below are provisional until they are read: RRNN short-term only, 1,000
-# iterations a run (11 runs, ~2.5 core-hours), CSS 1,000 (2 runs, ~1.7 core-hours).
+# officially: ~17 h. The cpu curves stop at 5,000 and 2,000 (about 1.1 h and 1.6 h; on a
+# 2-core AMX machine 20 min and ~1 h). RRNN, short-term only, 1,000 iterations a run (11
+# runs, ~2.5 core-hours), read off its curve: the walking RRNN's validation MoF10 is 1.757 /
+# 1.562 / 1.334 / 1.325 / 1.285 / 1.289 / 1.299 at 250 / 500 / 1k / 2k / 3k / 4k / 5k
+# (zero-velocity 1.354; training windows 0.915 ... 0.682): the fall ends at 1,000, and 5x
+# the compute gains 0.035. CSS 1,000 (2 runs, ~1.7 core-hours) is provisional until its
+# curve is read.
 CPU_CURVES = {"crnn": CRNN_CURVE,
               "rrnn": Curve(5_000, (250, 500, 1_000, 2_000, 3_000, 4_000)),
               "css": Curve(2_000, (250, 500, 1_000, 1_500))}
