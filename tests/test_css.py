@@ -130,7 +130,7 @@ def test_without_the_gan_term_the_discriminator_never_moves():
 
 
 def test_a_css_run_resumes_bit_exactly_and_predicts_through_the_seam(synthetic_root, tmp_path, monkeypatch):
-    # the official graph, narrowed: the full one checkpoints ~200 MB per save (2 minutes of CI)
+    # the official graph, narrowed: the full one costs seconds per CPU iteration (2 minutes of CI)
     monkeypatch.setitem(VARIANTS, "css_narrow", dataclasses.replace(VARIANTS["css"], **NARROW))
     run = RunConfig("h36m", POOLED, 25, family="css", variant="css_narrow")
     did = data_id(synthetic_root)

@@ -33,7 +33,7 @@ def _state(run, did, it, cache):
 
 
 def test_a_killed_crnn_run_resumes_to_the_same_weights(synthetic_root, tmp_path, monkeypatch):
-    # the same cell and loss, narrowed (the 1024-unit GRU's checkpoints dominate the time)
+    # the same cell and loss, narrowed (the 1024-unit GRU's iterations dominated the time)
     monkeypatch.setitem(crnn.VARIANTS, "crnn", dataclasses.replace(crnn.VARIANTS["crnn"], **CRNN_NARROW))
     did = data_id(synthetic_root)
     whole, killed = tmp_path / "whole", tmp_path / "killed"
