@@ -9,11 +9,14 @@ GAN's iteration is two updates in order, each on its own batch, so CSS owns that
 (``train_step``, given a way to draw labelled batches); the schedule and checkpoints are
 the loop's as for every family.
 A run checkpoints itself (weights, optimizer and schedule state, its sampler and dropout
-generators, its log) every ``checkpoint_every`` iterations, so a killed run resumes to
-bit-identical weights; snapshots are written at the requested iterations.
+generators, its log) every ``checkpoint_every`` iterations, and also whenever
+``checkpoint_seconds`` of training passed since the last save (a CSS iteration takes ~2 s: a
+kill would otherwise lose up to half an hour), so a killed run resumes to bit-identical
+weights; snapshots are written at the requested iterations.
 """
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -101,7 +104,7 @@ def predictor(model: nn.Module, device: str = "cpu"):
 def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
               snapshots: tuple[int, ...] = (), cache: Path | None = None, device: str = "cpu",
               checkpoint_every: int = 1000, stop_after: int | None = None,
-              progress: bool = True) -> None:
+              progress: bool = True, checkpoint_seconds: float = 300.0) -> None:
     """Train ``run`` to ``iterations`` (resuming from its checkpoint), keeping snapshots.
     ``stop_after`` ends early without a final checkpoint (tests use it to simulate a kill)."""
     if run.noise_std and run.family == "merging":
@@ -145,6 +148,7 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
         return torch.as_tensor(windows, dtype=torch.float32, device=device), actions
 
     model.train()
+    saved = time.monotonic()
     bar = tqdm(range(start, iterations), initial=start, total=iterations, disable=not progress,
                desc=run.label(), mininterval=2)
     for it in bar:
@@ -166,12 +170,14 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
             atomic_save({"state": model.state_dict(), "iteration": done, "config": run.describe()},
                         snapshot_path(run, data_id, done, cache))
             write_log(log, run_dir(run, data_id, cache) / "log.csv")
-        if done % checkpoint_every == 0 or done == iterations:
+        if (done % checkpoint_every == 0 or done == iterations
+                or time.monotonic() - saved >= checkpoint_seconds):
             atomic_save({"iteration": done, "state": model.state_dict(),
                          "optimizer": optimizer.state_dict(), "schedule": schedule.state_dict(),
                          "sampler": sampler.state(), "dropout": dropout.get_state(),
                          "noise": noise.get_state(), "log": log},
                         ckpt_path)
+            saved = time.monotonic()
         if stop_after is not None and done >= stop_after:
             break
     bar.close()

@@ -53,6 +53,20 @@ def test_a_killed_crnn_run_resumes_to_the_same_weights(synthetic_root, tmp_path,
     assert not torch.equal(a["w_g"], init.w_g)  # it trained
 
 
+def test_a_slow_run_checkpoints_on_wall_time_too(synthetic_root, tmp_path, monkeypatch):
+    # checkpoint_seconds=0 stands for iterations slower than the bound (CSS's ~2 s)
+    monkeypatch.setitem(crnn.VARIANTS, "crnn", dataclasses.replace(crnn.VARIANTS["crnn"], **CRNN_NARROW))
+    did = data_id(synthetic_root)
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    train_run(CRNN_RUN, synthetic_root, did, 4, cache=whole, progress=False)
+    train_run(CRNN_RUN, synthetic_root, did, 4, cache=killed, checkpoint_seconds=0.0, stop_after=3,
+              progress=False)
+    assert resume_iteration(CRNN_RUN, did, killed) == 3  # nothing lost with the kill
+    train_run(CRNN_RUN, synthetic_root, did, 4, cache=killed, progress=False)
+    a, b = _state(CRNN_RUN, did, 4, whole), _state(CRNN_RUN, did, 4, killed)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
 def test_engine_runs_share_the_pool_and_the_predictor_seam(synthetic_root, tmp_path, monkeypatch):
     monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
     did = data_id(synthetic_root)
