@@ -1,13 +1,20 @@
 """A run's files in the cache besides its snapshots: config.json, the resume checkpoint and
-the training log, each written atomically (a killed job never leaves half a file)."""
+the training log, each written atomically (a killed job never leaves half a file), and the
+lock that keeps two processes from training one run."""
 from __future__ import annotations
 
 import csv
 import json
 import os
+from contextlib import contextmanager
 from pathlib import Path
 
 import torch
+
+try:
+    import fcntl
+except ImportError:  # Windows: no advisory locks; run one ``train`` at a time there
+    fcntl = None
 
 from .runs import RunConfig, run_dir
 
@@ -49,3 +56,20 @@ def write_config(run: RunConfig, data_id: str, cache: Path | None = None) -> Non
     rdir.mkdir(parents=True, exist_ok=True)
     text = json.dumps({"key": run.key(data_id), "data_id": data_id, **run.describe()}, indent=2)
     (rdir / "config.json").write_text(text)
+
+
+@contextmanager
+def run_lock(run: RunConfig, data_id: str, cache: Path | None = None, wait: bool = False):
+    """Hold a run's lock while training it; yields whether this process got it (``wait``
+    blocks until it does). The OS drops the lock when its holder exits, killed or not, so
+    no stale lock outlives a crash, and two ``train`` processes can share one cache."""
+    path = run_dir(run, data_id, cache) / "train.lock"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as f:
+        if fcntl is not None:
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+            except BlockingIOError:
+                yield False
+                return
+        yield True  # closing the file releases the lock

@@ -17,6 +17,7 @@ import os
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import ExitStack
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -26,8 +27,8 @@ import torch
 from tqdm import tqdm
 
 from . import engine
-from .checkpoints import (LOG_EVERY, atomic_save, checkpoint_path, resume_iteration, write_config,
-                          write_log)
+from .checkpoints import (LOG_EVERY, atomic_save, checkpoint_path, resume_iteration, run_lock,
+                          write_config, write_log)
 from .models.skelnet import StackedSkelNet, parameter_count
 from .models.skelnet_backprop import loss_and_grad
 from .protocol import SOURCE_LEN, TrainSampler
@@ -249,12 +250,29 @@ def train_runs(
 ) -> None:
     """Train every run that has no snapshot at ``iterations`` yet (others are reused).
 
-    ``jobs`` > 1 runs groups in that many processes with one torch thread each.
+    ``jobs`` > 1 runs groups in that many processes with one torch thread each. Each run is
+    locked while it trains: a second ``train`` sharing the cache trains the runs this one
+    does not hold, then waits for the rest and reuses what they became.
     """
     cache = cache or cache_root()
-    todo = [r for r in runs if not snapshot_path(r, data_id, iterations, cache).exists()]
-    if not todo:
-        return
+
+    def pending() -> list[RunConfig]:
+        return [r for r in runs if not snapshot_path(r, data_id, iterations, cache).exists()]
+
+    while todo := pending():
+        with ExitStack() as held:
+            mine = [r for r in todo if held.enter_context(run_lock(r, data_id, cache))]
+            mine = [r for r in mine if r in pending()]  # finished before we got its lock
+            if mine:
+                _train_held(mine, root, data_id, iterations, snapshots, cache, device, jobs, progress)
+            else:  # another process holds every pending run: wait for one, then look again
+                print(f"waiting for another process training {todo[0].label()}", flush=True)
+                held.enter_context(run_lock(todo[0], data_id, cache, wait=True))
+
+
+def _train_held(todo: list[RunConfig], root, data_id: str, iterations: int,
+                snapshots: tuple[int, ...], cache: Path, device: str, jobs: int,
+                progress: bool) -> None:
     starts = {r: resume_iteration(r, data_id, cache) for r in todo}
     past = [r for r in todo if starts[r] >= iterations]
     if past:

@@ -263,3 +263,24 @@ def test_test_set_selection_is_the_minimum_and_labelled(synthetic_root, tmp_path
     row = sel[sel.action == "eating"].iloc[0]
     assert row["value"] == pytest.approx(min(values)) and row["method"] == ex.SELECTED
     assert "TEST set" in row["note"]
+
+
+def test_two_trainers_sharing_a_cache_never_train_one_run_twice(synthetic_root, tmp_path):
+    import threading
+    from skelrepro.checkpoints import run_lock
+    from skelrepro.train import train_runs
+    did, cache = data_id(synthetic_root), tmp_path / "cache"
+    held, free = RunConfig("h36m", "walking", 10), RunConfig("h36m", "eating", 10)
+    with run_lock(held, did, cache) as got:  # "another process" is training ``held``
+        assert got
+        other = threading.Thread(target=train_runs, args=([held, free], synthetic_root, did, 3),
+                                 kwargs={"cache": cache, "progress": False})
+        other.start()
+        for _ in range(600):  # it trains what it can, then waits
+            if snapshot_path(free, did, 3, cache).exists():
+                break
+            other.join(0.1)
+        assert snapshot_path(free, did, 3, cache).exists()
+        assert other.is_alive() and not snapshot_path(held, did, 3, cache).exists()
+    other.join(60)  # the lock is released: it goes on and trains the run it waited for
+    assert not other.is_alive() and snapshot_path(held, did, 3, cache).exists()
