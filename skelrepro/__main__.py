@@ -24,7 +24,8 @@ def main(argv: list[str] | None = None) -> int:
                        help="skelnet: Tables 1a/1b/2 and Figure 2; table3, table3_budget: notebook "
                             "05; table4, table4_variance: notebook 03; cmu_gap: notebook 07; "
                             "crnn_curve, skeltnet: notebook 04; rrnn_curve, css_curve, "
-                            "baselines: notebook 08 (default: all)")
+                            "baselines: notebook 08; table4_baselines: notebook 09 "
+                            "(default: all)")
     train.add_argument("--data", required=True)
     train.add_argument("--jobs", type=int, default=2)
     train.add_argument("--device", default="cpu")

@@ -1,6 +1,7 @@
-"""Notebook 08: the trained baselines the paper compares SkelNet with, RRNN (Martinez et al.
-2017) and CSS (Li et al. 2018), through SkelNet's harness: the same data path, statistics,
-test windows and metric (their rows of Tables 1a, 1b, 2 and 4).
+"""Notebooks 08 and 09: the trained baselines the paper compares SkelNet with, RRNN
+(Martinez et al. 2017) and CSS (Li et al. 2018), through SkelNet's harness: the same data
+path, statistics, test windows and metric (their rows of Tables 1a, 1b and 2; of Table 4 in
+notebook 09).
 
 Each is trained as its own paper did (``plan.BASELINES``) and read at the profile's budget,
 last model, no selection on the test windows. CSS is one 25-frame model per dataset: its
@@ -18,8 +19,8 @@ from .data.specs import get_spec
 from .evaluation import evaluate
 from . import nearest as nn
 from .experiments import (LONG_METRICS, NEAREST, SHORT_METRICS, TABLE2_METRICS, eval_data,
-                          export_predictions, nearest_table, run_eval_data, run_predictor,
-                          split_curve)
+                          export_predictions, nearest_grid, nearest_table, run_eval_data,
+                          run_predictor, split_curve)
 from .models import css, rrnn
 from .paper import T4_PARAMETERS
 from .plan import (BASELINES, CURVE_RUNS, LONG, NOISE_LEVELS, SHORT, TABLE2_ACTIONS,
@@ -164,11 +165,11 @@ def export(ctx: Context, evals: dict, t_out: int) -> list:
     return paths
 
 
-def nearest_choices(nearest_grid: pd.DataFrame, t_out: int = LONG) -> dict[str, nn.Choice]:
-    """dataset -> the nearest neighbour's (k, match) at ``t_out``, as its Table 1 rows chose
-    it on validation (``nearest_grid``: the grid nearest() returns)."""
-    at = nearest_grid[nearest_grid.t_out == t_out]
-    return {dataset: nn.choose(grid) for dataset, grid in at.groupby("dataset")}
+def nearest_choices(ctx: Context, t_out: int = LONG) -> dict[str, nn.Choice]:
+    """dataset -> the nearest neighbour's (k, match) at ``t_out``, chosen on validation as
+    its Table 1 rows choose it (the same grid, recomputed: it is deterministic)."""
+    return {dataset: nn.choose(nearest_grid(ctx.root, dataset, actions, t_out, ctx.profile.nearest_grid))
+            for dataset, actions in ctx.avail.items() if actions}
 
 
 def noise_evaluations(ctx: Context, protocol: str, choices: dict[str, nn.Choice]) -> dict[tuple, dict]:

@@ -97,31 +97,40 @@ def zero_velocity_rows(dataset: str, root: str | Path, action: str, protocol: st
 NEAREST = "nearest neighbour (ours)"
 
 
+def nearest_grid(root: str | Path, dataset: str, actions: list[str], t_out: int,
+                 grid: tuple[tuple[int, ...], tuple[int, ...]] | None = None) -> pd.DataFrame:
+    """The nearest neighbour's validation grid at ``t_out``: the horizon's last metric for
+    every (k, match) of ``grid`` = (ks, matches) (None: nearest.GRID_K x GRID_MATCH) on the
+    held-out training files of every action that has one long enough."""
+    ks, matches = grid or (nearest.GRID_K, nearest.GRID_MATCH)
+    metric = (SHORT_METRICS if t_out == SHORT else LONG_METRICS)[-1]
+    held = {a: d for a in actions
+            if (d := eval_data(dataset, root, a, holdout=True)).val
+            and any(len(v) > SOURCE_LEN + t_out + d.spec.train_start_low
+                    for k, v in d.val.items() if k[1] == a)}
+    if not held:
+        raise DataError(f"{get_spec(dataset).title}: no action has a validation file "
+                        f"long enough for T = {t_out}")
+    return nearest.validation_grid(held, t_out, metric, ks, matches).assign(dataset=dataset, t_out=t_out)
+
+
 def nearest_table(root: str | Path, avail: dict[str, list[str]], protocols: tuple[str, ...],
                   t_outs: tuple[int, ...] = (SHORT, LONG),
                   grid: tuple[tuple[int, ...], tuple[int, ...]] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The nearest-neighbour baseline (nearest.py) on every evaluable action, its (k, match)
-    chosen per dataset and horizon on the validation files (the table's MoF averaged over
-    the actions that have one) among ``grid`` = (ks, matches) (None: nearest.GRID_K x
-    GRID_MATCH). Returns the table and the validation grid behind it."""
-    ks, matches = grid or (nearest.GRID_K, nearest.GRID_MATCH)
+    chosen per dataset and horizon on the validation files (nearest_grid: the table's MoF
+    averaged over the actions that have one). Returns the table and the grids behind it."""
     rows, grids = [], []
     for dataset, actions in avail.items():
         for t_out in t_outs:
             metrics = SHORT_METRICS if t_out == SHORT else LONG_METRICS
-            held = {a: d for a in actions
-                    if (d := eval_data(dataset, root, a, holdout=True)).val
-                    and any(len(v) > SOURCE_LEN + t_out + d.spec.train_start_low
-                            for k, v in d.val.items() if k[1] == a)}
-            if not held:
-                raise DataError(f"{get_spec(dataset).title}: no action has a validation file "
-                                f"long enough for T = {t_out}")
-            scores = nearest.validation_grid(held, t_out, metrics[-1], ks, matches)
+            scores = nearest_grid(root, dataset, actions, t_out, grid)
             choice = nearest.choose(scores)
-            grids.append(scores.assign(dataset=dataset, t_out=t_out))
+            grids.append(scores)
+            n_choices = scores[["k", "match"]].drop_duplicates().shape[0]
             note = (f"{choice.label()}, chosen on validation ({metrics[-1]} averaged over the "
-                    f"held-out training files of {len(held)} actions, {len(ks) * len(matches)} "
-                    f"choices); no training")
+                    f"held-out training files of {scores['action'].nunique()} actions, "
+                    f"{n_choices} choices); no training")
             for action in actions:
                 data = eval_data(dataset, root, action)
                 predict = nearest.nearest_neighbour(data, action, choice)

@@ -56,7 +56,7 @@ class Profile:
     css_iterations: int = css.ITERATIONS
     rrnn_horizons: tuple[int, ...] = (10, 25)
     baseline_protocols: tuple[str, ...] = ()  # the protocols notebook 08 reports (): ``protocols``
-    # the trained baselines whose Table 4 rows notebook 08 trains (plan.baseline_noise_runs),
+    # the trained baselines whose Table 4 rows notebook 09 trains (plan.baseline_noise_runs),
     # each at its family's budget
     noise_baselines: tuple[str, ...] = ("RRNN", "CSS")
     # the nearest-neighbour baseline's validation grid, (ks, matches) (None: the full one,

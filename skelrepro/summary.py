@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-# paper table -> the result tables that hold its rows (notebooks 02-05, 08)
+# paper table -> the result tables that hold its rows (notebooks 02-05, 08, 09)
 SOURCES = {
     "Table 1(a)": ("table1a", "table1a_skeltnet", "table1a_baselines", "table1_nearest"),
     "Table 1(b)": ("table1b", "table1b_skeltnet", "table1b_baselines", "table1_nearest"),
