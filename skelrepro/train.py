@@ -261,8 +261,9 @@ def train_runs(
 
     while todo := pending():
         with ExitStack() as held:
-            mine = [r for r in todo if held.enter_context(run_lock(r, data_id, cache))]
-            mine = [r for r in mine if r in pending()]  # finished before we got its lock
+            locked = [r for r in todo if held.enter_context(run_lock(r, data_id, cache))]
+            left = set(pending())  # a run may have finished before we got its lock
+            mine = [r for r in locked if r in left]
             if mine:
                 _train_held(mine, root, data_id, iterations, snapshots, cache, device, jobs, progress)
             else:  # another process holds every pending run: wait for one, then look again
