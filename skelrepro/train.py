@@ -266,9 +266,10 @@ def train_runs(
             mine = [r for r in locked if r in left]
             if mine:
                 _train_held(mine, root, data_id, iterations, snapshots, cache, device, jobs, progress)
-            else:  # another process holds every pending run: wait for one, then look again
-                print(f"waiting for another process training {todo[0].label()}", flush=True)
-                held.enter_context(run_lock(todo[0], data_id, cache, wait=True))
+            elif others := [r for r in todo if r not in locked]:
+                # another process holds every run left: wait for one, then look again
+                print(f"waiting for another process training {others[0].label()}", flush=True)
+                held.enter_context(run_lock(others[0], data_id, cache, wait=True))
 
 
 def _train_held(todo: list[RunConfig], root, data_id: str, iterations: int,
