@@ -100,8 +100,10 @@ CRNN_CURVE = Curve(crnn.ITERATIONS, (250, 500, 1_000, 2_000, 3_000, 4_000, 5_000
 # runs, ~2.5 core-hours), read off its curve: the walking RRNN's validation MoF10 is 1.757 /
 # 1.562 / 1.334 / 1.325 / 1.285 / 1.289 / 1.299 at 250 / 500 / 1k / 2k / 3k / 4k / 5k
 # (zero-velocity 1.354; training windows 0.915 ... 0.682): the fall ends at 1,000, and 5x
-# the compute gains 0.035. CSS 1,000 (2 runs, ~1.7 core-hours) is provisional until its
-# curve is read.
+# the compute gains 0.035. CSS 1,000 (2 runs, ~1 core-hour on the AMX machine), read off its
+# curve the same way: validation MoF25 over every H3.6M action 1.524 / 1.508 / 1.464 / 1.458 /
+# 1.453 at 250 / 500 / 1k / 1.5k / 2k (zero-velocity 1.519; training windows 1.287 ... 1.169,
+# zero-velocity 1.290): the fall ends at 1,000, and twice the compute gains 0.011.
 CPU_CURVES = {"crnn": CRNN_CURVE,
               "rrnn": Curve(5_000, (250, 500, 1_000, 2_000, 3_000, 4_000)),
               "css": Curve(2_000, (250, 500, 1_000, 1_500))}
