@@ -168,7 +168,8 @@ def export(ctx: Context, evals: dict, t_out: int) -> list:
 def nearest_choices(ctx: Context, t_out: int = LONG) -> dict[str, nn.Choice]:
     """dataset -> the nearest neighbour's (k, match) at ``t_out``, chosen on validation as
     its Table 1 rows choose it (the same grid, recomputed: it is deterministic)."""
-    return {dataset: nn.choose(nearest_grid(ctx.root, dataset, actions, t_out, ctx.profile.nearest_grid))
+    grid = ctx.profile.nearest_grid
+    return {dataset: nn.choose(nearest_grid(ctx.root, dataset, actions, t_out, grid))
             for dataset, actions in ctx.avail.items() if actions}
 
 
