@@ -14,7 +14,8 @@ Compares (1 torch thread, batch 16, code widths 128-256-128, long-term rollout):
 C-RNN (1 thread, batch 16, hidden 1024, H3.6M dims, the converging loss, Adam, clip 5):
   naive      the two passes one after the other through autograd (the model's reference
              path, ``loss(lockstep=False)``);
-  lockstep   the library's step: both passes as one batch, hand-written backward.
+  lockstep   the library's step: both passes as one batch, hand-written backward;
+  bf16       the same step with its matmuls in bfloat16 (variant ``crnn_bf16``).
 RRNN (1 thread, batch 16, hidden 1024, 49 encoder + T decoder steps, SGD, clip 5):
   naive      the step-by-step autograd rollout (``loss(fast=False)``);
   library    the same rollout with the hand-written backward (gru_rollout.py).
@@ -100,8 +101,9 @@ def skelnet_cases(t: int, b: int) -> dict:
 
 def crnn_cases(t: int, b: int) -> dict:
     cases = {}
-    for name, lockstep in (("naive", False), ("lockstep", True)):
-        model = CRNN(CRNN_VARIANTS["crnn"], 54, torch.Generator().manual_seed(0)).train()
+    for name, variant, lockstep in (("naive", "crnn", False), ("lockstep", "crnn", True),
+                                    ("bf16", "crnn_bf16", True)):
+        model = CRNN(CRNN_VARIANTS[variant], 54, torch.Generator().manual_seed(0)).train()
         opt, _ = model.configure_optimizer()
         cases[name] = (1, lambda m=model, o=opt, ls=lockstep:
                        engine_iteration(m, o, torch.randn(b, 10 + t, 54), t, lockstep=ls))
@@ -167,7 +169,8 @@ def main() -> None:
         return
     if args.family != "skelnet":
         fast = "lockstep" if args.family == "crnn" else "library"
-        print(f"  speed-up naive / {fast}: {med['naive'] / med[fast]:.2f}x")
+        print(f"  speed-up naive / {fast}: {med['naive'] / med[fast]:.2f}x"
+              + (f";  naive / bf16: {med['naive'] / med['bf16']:.2f}x" if "bf16" in med else ""))
         return
     print(f"  speed-up naive / K=15: {med['naive'] / med['K=15']:.2f}x;  autograd / K=15: "
           f"{med['autograd'] / med['K=15']:.2f}x;  K=1 / K=15: {med['K=1'] / med['K=15']:.2f}x")

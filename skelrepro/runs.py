@@ -50,6 +50,11 @@ CODE_VERSION = 2  # 2: bulk PCG64 dropout masks (hand-written step). Bump when a
 # Fields added after the cache was filled enter a run's key only when they differ from
 # their default, so every existing run keeps its key (and its checkpoints).
 KEYED_WHEN_SET = ("holdout", "train_rates", "family", "upstream")
+MODEL_KEYED_WHEN_SET = ("bf16",)  # the same rule for fields of a family's model config
+
+
+def _field_default(cls, name: str):
+    return next(f.default for f in fields(cls) if f.name == name)
 
 
 @dataclass(frozen=True)
@@ -86,7 +91,11 @@ class RunConfig:
                              f"{', '.join(variants)}") from None
 
     def describe(self) -> dict:
-        out = {**asdict(self), "model": asdict(self.model), "code_version": CODE_VERSION}
+        model = asdict(self.model)
+        for name in MODEL_KEYED_WHEN_SET:
+            if name in model and model[name] == _field_default(type(self.model), name):
+                del model[name]
+        out = {**asdict(self), "model": model, "code_version": CODE_VERSION}
         defaults = {f.name: f.default for f in fields(RunConfig) if f.name in KEYED_WHEN_SET}
         for name, default in defaults.items():
             if out[name] == default:

@@ -52,6 +52,7 @@ class CRNNConfig:
     decay: float = 0.95  # lr x decay every decay_every steps
     decay_every: int = 10_000
     clip: float = 5.0  # global gradient norm, over every parameter
+    bf16: bool = False  # training matmuls in bfloat16 (gru_rollout.py; ours, not the official)
 
 
 VARIANTS: dict[str, CRNNConfig] = {
@@ -59,6 +60,7 @@ VARIANTS: dict[str, CRNNConfig] = {
     "crnn_code_beta": CRNNConfig(beta=0.2),  # the official driver's flag value
     "crnn_sampling_loss": CRNNConfig(alpha=0.0, beta=1.0),  # Table 5's "C-RNN (w/o)"
     "crnn_sgd": CRNNConfig(optimizer="sgd"),  # the paper's text
+    "crnn_bf16": CRNNConfig(bf16=True),  # the same C-RNN, its training matmuls in bfloat16
 }
 
 
@@ -137,9 +139,9 @@ class CRNN(nn.Module):
         if lockstep:
             inputs = torch.cat([r for r, _ in rows])
             given = tuple(g for r, g in rows for _ in range(len(r)))
-            out = GRURollout.apply(inputs, given, keep, DECODER, self.w_g, self.b_g, self.w_c,
-                                   self.b_c, self.w_p, self.b_p, self.w_1, self.b_1, self.w_2,
-                                   self.b_2).transpose(0, 1)
+            out = GRURollout.apply(inputs, given, keep, DECODER, c.bf16, self.w_g, self.b_g,
+                                   self.w_c, self.b_c, self.w_p, self.b_p, self.w_1, self.b_1,
+                                   self.w_2, self.b_2).transpose(0, 1)
             forced, free = out[:n], out[n:]
         else:
             forced = self.rollout(seed, t_out, given_in, keep[:, :n]) if c.alpha else None

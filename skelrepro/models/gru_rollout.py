@@ -18,7 +18,11 @@ weights. Here
   ``[x; h]`` is one buffer row per step (one matmul, no concatenation);
 - only the gradients of the state and of the fed-back pose travel backwards in time; each
   weight gradient is one matmul over all steps' rows at the end;
-- the backward multiplies by transposed weights copied once (a transposed view is slower).
+- the backward multiplies by transposed weights copied once (a transposed view is slower);
+- with ``bf16``, every matmul reads bfloat16 copies of the weights (cast once per call) and
+  its input cast to bfloat16, accumulating in fp32 (AMX on CPUs that have it); the state,
+  the element-wise work, the gradients and the master weights stay fp32. Off by default: a
+  family uses it only where a measured comparison says its tables do not move.
 
 ``tests/test_crnn.py`` and ``tests/test_rrnn.py`` check outputs and every gradient against
 autograd (the models' reference rollouts) in float64. (One difference of no consequence:
@@ -60,7 +64,7 @@ def glorot(fan_in: int, fan_out: int, generator: torch.Generator | None) -> nn.P
 
 
 class GRURollout(torch.autograd.Function):
-    """(inputs, given, keep, GRU weights, decoder weights) -> outputs (T, R, D).
+    """(inputs, given, keep, layers, bf16, GRU weights, decoder weights) -> outputs (T, R, D).
 
     ``inputs`` (R, T, D): row r's input at step t < given[r] (a tuple of ints >= 1, not
     increasing over the rows); later inputs are the row's own outputs. ``keep`` (T, R, n)
@@ -69,8 +73,9 @@ class GRURollout(torch.autograd.Function):
     the GRU's in ``params`` as (w_1, b_1, w_2, b_2, ...). Gradients flow to the weights only."""
 
     @staticmethod
-    def forward(ctx, inputs, given, keep, layers, w_g, b_g, w_c, b_c, *params):
+    def forward(ctx, inputs, given, keep, layers, bf16, w_g, b_g, w_c, b_c, *params):
         R, T, D = inputs.shape
+        affine = _affine(bf16)
         H = w_c.shape[1]
         new = lambda *shape: inputs.new_empty(shape)  # noqa: E731
         gx = new(T, R, D + H)  # [x_t; h_{t-1}]: the gates' input
@@ -87,23 +92,23 @@ class GRURollout(torch.autograd.Function):
             if g < R:
                 x[g:] = out[t - 1, g:]
             gx[t, :, D:] = h
-            torch.sigmoid(torch.addmm(b_g, gx[t], w_g), out=gates[t])
+            torch.sigmoid(affine(b_g, gx[t], w_g), out=gates[t])
             r, u = gates[t, :, :H], gates[t, :, H:]
             cx[t, :, :D] = x
             torch.mul(r, h, out=cx[t, :, D:])
-            torch.tanh(torch.addmm(b_c, cx[t], w_c), out=cand[t])
+            torch.tanh(affine(b_c, cx[t], w_c), out=cand[t])
             c = cand[t]
             torch.addcmul(c, u, h - c, out=hs[t])  # u * h + (1 - u) * c
             h = z = hs[t]
             for layer, w, b, a in zip(layers, params[0::2], params[1::2], acts):
-                z = torch.addmm(b, z, w)
+                z = affine(b, z, w)
                 if layer.lrelu is not None:
                     z = F.leaky_relu(z, layer.lrelu)
                 if layer.dropout:
                     z = z * keep[t]
                 a[t] = z
             torch.add(z, x, out=out[t])
-        ctx.layers, ctx.n_given = layers, n_given
+        ctx.layers, ctx.n_given, ctx.bf16 = layers, n_given, bf16
         ctx.save_for_backward(keep, w_g, w_c, gx, cx, gates, cand, hs, *params[0::2], *acts)
         return out
 
@@ -115,8 +120,10 @@ class GRURollout(torch.autograd.Function):
         weights, acts = rest[:n], rest[n:]
         T, R, D = d_out.shape
         H = w_c.shape[1]
-        w_gT, w_cT = w_g.t().contiguous(), w_c.t().contiguous()
-        wT = [w.t().contiguous() for w in weights]
+        low = torch.bfloat16 if ctx.bf16 else d_out.dtype
+        w_gT, w_cT = w_g.to(low).t().contiguous(), w_c.to(low).t().contiguous()
+        wT = [w.to(low).t().contiguous() for w in weights]
+        mm = _matmul(ctx.bf16)
         g_pre = [torch.empty_like(a) for a in acts]  # d loss / d each layer's pre-activation
         g_out, g_c, g_gates = torch.empty_like(d_out), torch.empty_like(cand), torch.empty_like(gates)
         carry_h, carry_x = d_out.new_zeros(R, H), d_out.new_zeros(R, D)
@@ -133,15 +140,20 @@ class GRURollout(torch.autograd.Function):
                     mid, half = (1 + layer.lrelu) / 2, (1 - layer.lrelu) / 2
                     gi.mul_(torch.sign(a).mul_(half).add_(mid))
                 # (the state's gradient from the next step enters with the first layer's)
-                g = torch.addmm(carry_h, gi, wT[i]) if i == 0 else gi @ wT[i]
+                if i:
+                    g = mm(gi, wT[i])
+                elif ctx.bf16:
+                    g = mm(gi, wT[0]).add_(carry_h)
+                else:
+                    g = torch.addmm(carry_h, gi, wT[0])
             dh = g
             h_prev, c = gx[t, :, D:], cand[t]
             r, u = gates[t, :, :H], gates[t, :, H:]
             torch.mul(dh * (1 - u), 1 - c * c, out=g_c[t])  # h = u * h_prev + (1 - u) * c
-            d_cx = g_c[t] @ w_cT
+            d_cx = mm(g_c[t], w_cT)
             g_gates[t, :, :H] = d_cx[:, D:] * h_prev * r * (1 - r)
             g_gates[t, :, H:] = dh * (h_prev - c) * u * (1 - u)
-            d_gx = g_gates[t] @ w_gT
+            d_gx = mm(g_gates[t], w_gT)
             carry_h = dh * u + d_cx[:, D:] * r + d_gx[:, D:]
             # rows whose input t was their own output t - 1 pass its gradient back
             carry_x = g_out[t] + d_cx[:, :D] + d_gx[:, :D]
@@ -150,5 +162,25 @@ class GRURollout(torch.autograd.Function):
         grads = []
         inputs = [hs, *acts[:-1]]
         for inp, g in ((gx, g_gates), (cx, g_c), *zip(inputs, g_pre)):
-            grads += [flat(inp).t() @ flat(g), flat(g).sum(0)]
-        return (None, None, None, None, *grads)
+            grads += [mm(flat(inp).t(), flat(g)), flat(g).sum(0)]
+        return (None, None, None, None, None, *grads)
+
+
+def _affine(bf16: bool):
+    """x @ w + b: fp32 addmm, or with bfloat16 operands (weights cast once per call)."""
+    if not bf16:
+        return torch.addmm
+    low: dict[int, torch.Tensor] = {}
+
+    def affine(b, x, w):
+        if id(w) not in low:
+            low[id(w)] = w.bfloat16()
+        return torch.mm(x.bfloat16(), low[id(w)]).float().add_(b)
+    return affine
+
+
+def _matmul(bf16: bool):
+    """a @ b (b already bfloat16 when ``bf16``), the product in fp32."""
+    if not bf16:
+        return torch.matmul
+    return lambda a, b: torch.mm(a.bfloat16(), b.bfloat16()).float()

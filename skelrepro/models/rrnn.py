@@ -92,8 +92,8 @@ class RRNN(nn.Module):
             return F.mse_loss(self.rollout(window[:, :-t_out], t_out), target)
         inputs = self._with_code(window[:, :-1])  # the observed frames, then anything
         s = window.shape[1] - t_out
-        out = GRURollout.apply(inputs, (s,) * len(window), None, DECODER, self.w_g, self.b_g,
-                               self.w_c, self.b_c, self.w_o, self.b_o)
+        out = GRURollout.apply(inputs, (s,) * len(window), None, DECODER, False, self.w_g,
+                               self.b_g, self.w_c, self.b_c, self.w_o, self.b_o)
         return F.mse_loss(out[-t_out:].transpose(0, 1), target)
 
     def configure_optimizer(self) -> tuple[torch.optim.Optimizer, torch.optim.lr_scheduler.LRScheduler]:
