@@ -77,8 +77,8 @@ class Profile:
 GAP_SNAPSHOTS = (1_000, 2_000, 5_000, 10_000, 15_000, 20_000, 25_000)
 CPU_GAP_ITERATIONS = 10_000
 # Skel-TNet (notebook 04). One C-RNN iteration (both passes, batch 16, T = 10) costs
-# ~0.25-0.37 s on one core of a machine without AMX (~0.13 s with AMX, and ~0.08 s with
-# the bf16 variant crnn_bf16, which the profiles do not use: README), so the official
+# ~0.25-0.37 s on one core of a machine without AMX (~0.13 s with AMX, where the bf16
+# variant crnn_bf16 is ~1.6x faster still; the profiles do not use it: README), so the official
 # 15,000 per action is ~1.3 h a run. The cpu profile trains the short-term models only, each
 # C-RNN for 2,000 iterations, read off the convergence curve (notebook 04 shows all of it):
 # the walking C-RNN's validation MoF10 is 1.248 / 1.154 / 1.154 / 1.090 / 1.089 / 1.089 /
