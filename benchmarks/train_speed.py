@@ -18,7 +18,8 @@ C-RNN (1 thread, batch 16, hidden 1024, H3.6M dims, the converging loss, Adam, c
   bf16       the same step with its matmuls in bfloat16 (variant ``crnn_bf16``).
 RRNN (1 thread, batch 16, hidden 1024, 49 encoder + T decoder steps, SGD, clip 5):
   naive      the step-by-step autograd rollout (``loss(fast=False)``);
-  library    the same rollout with the hand-written backward (gru_rollout.py).
+  library    the same rollout with the hand-written backward (gru_rollout.py);
+  bf16       the same with its matmuls in bfloat16 (variant ``rrnn_bf16``).
 CSS (1 thread, batch 16, H3.6M, one iteration = a discriminator and a generator update, each
 on its own batch, 25 predicted frames; ``--t-out`` is ignored):
   denormals  the GAN iteration with denormal floats kept (torch's default);
@@ -112,8 +113,9 @@ def crnn_cases(t: int, b: int) -> dict:
 
 def rrnn_cases(t: int, b: int) -> dict:
     cases = {}
-    for name, fast in (("naive", False), ("library", True)):
-        model = RRNN(RRNN_VARIANTS["rrnn"], 54, torch.Generator().manual_seed(0))
+    for name, variant, fast in (("naive", "rrnn", False), ("library", "rrnn", True),
+                                ("bf16", "rrnn_bf16", True)):
+        model = RRNN(RRNN_VARIANTS[variant], 54, torch.Generator().manual_seed(0))
         opt, _ = model.configure_optimizer()
         cases[name] = (1, lambda m=model, o=opt, f=fast:
                        engine_iteration(m, o, torch.randn(b, 50 + t, 54), t, fast=f))

@@ -39,11 +39,13 @@ class RRNNConfig:
     decay: float = 0.95
     decay_every: int = 10_000
     clip: float = 5.0
+    bf16: bool = False  # training matmuls in bfloat16 (gru_rollout.py; ours, not the official)
 
 
 VARIANTS: dict[str, RRNNConfig] = {
     "rrnn": RRNNConfig(),  # Residual (SA)
     "rrnn_no_one_hot": RRNNConfig(one_hot=0),  # --omit_one_hot
+    "rrnn_bf16": RRNNConfig(bf16=True),  # the same RRNN, its training matmuls in bfloat16
 }
 
 
@@ -92,8 +94,8 @@ class RRNN(nn.Module):
             return F.mse_loss(self.rollout(window[:, :-t_out], t_out), target)
         inputs = self._with_code(window[:, :-1])  # the observed frames, then anything
         s = window.shape[1] - t_out
-        out = GRURollout.apply(inputs, (s,) * len(window), None, DECODER, False, self.w_g,
-                               self.b_g, self.w_c, self.b_c, self.w_o, self.b_o)
+        out = GRURollout.apply(inputs, (s,) * len(window), None, DECODER, self.config.bf16,
+                               self.w_g, self.b_g, self.w_c, self.b_c, self.w_o, self.b_o)
         return F.mse_loss(out[-t_out:].transpose(0, 1), target)
 
     def configure_optimizer(self) -> tuple[torch.optim.Optimizer, torch.optim.lr_scheduler.LRScheduler]:

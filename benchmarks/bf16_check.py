@@ -1,12 +1,13 @@
-"""Does bf16 move the C-RNN's tables? The rule for using ``crnn_bf16`` in a profile: train
-it beside the fp32 runs the profile already has (same actions, seed, budget) and compare
-their MoF10 on the test windows, the paired difference with its 95% window-bootstrap
-interval on 256 windows, against the 8-window noise.
+"""Does bf16 move a GRU family's tables (the C-RNN, RRNN: gru_rollout.py)? The rule for
+using ``<family>_bf16`` in a profile: train it beside the fp32 runs the profile already has
+(same actions, seed, budget) and compare their MoF10 on the test windows, the paired
+difference with its 95% window-bootstrap interval, against the 8-window noise.
 
-    python benchmarks/crnn_bf16_check.py --data ../shared/data [--actions walking eating]
+    python benchmarks/bf16_check.py --data ../shared/data [--family crnn|rrnn] [--actions ...]
 
-Trains (or finds in the cache) one ``crnn_bf16`` run per action at the profile's C-RNN
-budget; the fp32 runs are notebook 04's (``train --tables skeltnet``).
+Trains (or finds in the cache) one bf16 run per action at the profile's budget for the
+family; the fp32 runs are notebook 04's C-RNNs (``train --tables skeltnet``) or notebook
+08's short-term RRNNs (``--tables baselines``).
 """
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ import dataclasses
 from skelrepro.context import context
 from skelrepro.evaluation import evaluate
 from skelrepro.experiments import run_eval_data, run_predictor
-from skelrepro.plan import SHORT, skeltnet_runs
+from skelrepro.plan import SHORT, baseline_runs, skeltnet_runs
 from skelrepro.studies import paired_difference
 from skelrepro.train import train_runs
 
@@ -25,16 +26,20 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--data", required=True)
     parser.add_argument("--profile", default="cpu")
+    parser.add_argument("--family", choices=("crnn", "rrnn"), default="crnn")
     parser.add_argument("--actions", nargs="*", default=["walking", "eating"])
     args = parser.parse_args()
     ctx = context(args.profile, args.data, jobs=1)
-    budget = ctx.profile.budget("crnn")
-    plan = skeltnet_runs(ctx.avail, ctx.profile.seeds[0], ctx.profile)
-    fp32 = {a: plan[("C-RNN", "h36m", a, SHORT)] for a in args.actions}
-    bf16 = {a: dataclasses.replace(r, variant="crnn_bf16") for a, r in fp32.items()}
+    budget, seed = ctx.profile.budget(args.family), ctx.profile.seeds[0]
+    if args.family == "crnn":
+        label, plan = "C-RNN", skeltnet_runs(ctx.avail, seed, ctx.profile)
+    else:
+        label, plan = "RRNN", baseline_runs(ctx.avail, seed, ctx.profile)
+    fp32 = {a: plan[(label, "h36m", a, SHORT)] for a in args.actions}
+    bf16 = {a: dataclasses.replace(r, variant=f"{r.variant}_bf16") for a, r in fp32.items()}
     train_runs(list(fp32.values()) + list(bf16.values()), ctx.root, ctx.data_id, budget,
                device=ctx.device, jobs=1)
-    print(f"C-RNN MoF10 at {budget:,} iterations ({ctx.profile.name} profile), fp32 / bf16")
+    print(f"{label} MoF10 at {budget:,} iterations ({ctx.profile.name} profile), fp32 / bf16")
     for protocol in ctx.profile.protocols:
         evals = {}
         for name, runs in (("fp32", fp32), ("bf16", bf16)):
