@@ -227,14 +227,28 @@ def watch_parent(parent: int, every: float = 2.0) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-def _worker(args) -> None:
+def _worker(args) -> bool:
+    """Train one planned group if this process gets the lock of each of its runs (runs
+    finished elsewhere meanwhile are dropped). False: a run was taken by another process,
+    or a stacked run moved since the plan; the caller plans again."""
     set_threads(1)
-    runs, root, data_id, iterations, snapshots, cache, device, progress = args
-    if runs[0].family == "skelnet":
-        train_group(runs, root, data_id, iterations, snapshots, cache, device, progress=progress)
-    else:
-        (run,) = runs
-        engine.train_run(run, root, data_id, iterations, snapshots, cache, device, progress=progress)
+    runs, root, data_id, iterations, snapshots, cache, device, progress, starts = args
+    with ExitStack() as held:
+        if not all(held.enter_context(run_lock(r, data_id, cache)) for r in runs):
+            return False
+        runs = [r for r in runs if not snapshot_path(r, data_id, iterations, cache).exists()]
+        if not runs:
+            return True
+        if runs[0].family != "skelnet":
+            (run,) = runs
+            engine.train_run(run, root, data_id, iterations, snapshots, cache, device,
+                             progress=progress)
+        elif any(resume_iteration(r, data_id, cache) != starts[r] for r in runs):
+            return False
+        else:
+            train_group(runs, root, data_id, iterations, snapshots, cache, device,
+                        progress=progress)
+    return True
 
 
 def train_runs(
@@ -251,8 +265,9 @@ def train_runs(
     """Train every run that has no snapshot at ``iterations`` yet (others are reused).
 
     ``jobs`` > 1 runs groups in that many processes with one torch thread each. Each run is
-    locked while it trains: a second ``train`` sharing the cache trains the runs this one
-    does not hold, then waits for the rest and reuses what they became.
+    locked while it trains, from the moment its task starts: a second ``train`` sharing the
+    cache trains the runs this one has not reached, then waits for the rest and reuses what
+    they became.
     """
     cache = cache or cache_root()
 
@@ -260,23 +275,29 @@ def train_runs(
         return [r for r in runs if not snapshot_path(r, data_id, iterations, cache).exists()]
 
     while todo := pending():
-        with ExitStack() as held:
-            locked = [r for r in todo if held.enter_context(run_lock(r, data_id, cache))]
-            left = set(pending())  # a run may have finished before we got its lock
-            mine = [r for r in locked if r in left]
-            if mine:
-                _train_held(mine, root, data_id, iterations, snapshots, cache, device, jobs, progress)
-            elif others := [r for r in todo if r not in locked]:
-                # another process holds every run left: wait for one, then look again
-                print(f"waiting for another process training {others[0].label()}", flush=True)
-                held.enter_context(run_lock(others[0], data_id, cache, wait=True))
+        free = [r for r in todo if _unlocked(r, data_id, cache)]
+        if not free or not _train_free(free, root, data_id, iterations, snapshots, cache,
+                                        device, jobs, progress):
+            # another process holds what is left: wait for one of its runs, then look again
+            waiting = next((r for r in todo if r not in free), todo[0])
+            print(f"waiting for another process training {waiting.label()}", flush=True)
+            with run_lock(waiting, data_id, cache, wait=True):
+                pass
 
 
-def _train_held(todo: list[RunConfig], root, data_id: str, iterations: int,
+def _unlocked(run: RunConfig, data_id: str, cache: Path) -> bool:
+    with run_lock(run, data_id, cache) as got:
+        return got
+
+
+def _train_free(todo: list[RunConfig], root, data_id: str, iterations: int,
                 snapshots: tuple[int, ...], cache: Path, device: str, jobs: int,
-                progress: bool) -> None:
+                progress: bool) -> bool:
+    """Plan and train ``todo`` (runs no other process held a moment ago); each task locks
+    its runs as it starts. Returns whether any task trained."""
     starts = {r: resume_iteration(r, data_id, cache) for r in todo}
-    past = [r for r in todo if starts[r] >= iterations]
+    past = [r for r in todo if starts[r] >= iterations  # (not just finished elsewhere)
+            and not snapshot_path(r, data_id, iterations, cache).exists()]
     if past:
         raise ValueError(f"{run_dir(past[0], data_id, cache)}: trained to {starts[past[0]]:,} "
                          f"iterations without keeping a snapshot at {iterations:,} (and "
@@ -285,11 +306,10 @@ def _train_held(todo: list[RunConfig], root, data_id: str, iterations: int,
     # engine runs first: one big model each, the longest tasks
     groups = [[r] for r in todo if r.family != "skelnet"]
     groups += plan_groups(stacked, jobs, starts) if stacked else []
-    tasks = [(g, str(root), data_id, iterations, snapshots, cache, device, progress) for g in groups]
+    tasks = [(g, str(root), data_id, iterations, snapshots, cache, device, progress, starts)
+             for g in groups]
     if jobs <= 1 or len(groups) == 1:
-        for t in tasks:
-            _worker(t)
-        return
+        return any([_worker(t) for t in tasks])
     with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
                              initializer=watch_parent, initargs=(os.getpid(),)) as pool:
-        list(pool.map(_worker, tasks))
+        return any(list(pool.map(_worker, tasks)))

@@ -284,3 +284,29 @@ def test_two_trainers_sharing_a_cache_never_train_one_run_twice(synthetic_root, 
         assert other.is_alive() and not snapshot_path(held, did, 3, cache).exists()
     other.join(60)  # the lock is released: it goes on and trains the run it waited for
     assert not other.is_alive() and snapshot_path(held, did, 3, cache).exists()
+
+
+def test_a_trainer_locks_a_run_only_when_it_starts_it(synthetic_root, tmp_path, monkeypatch):
+    """So a second trainer given the same list can take the runs the first has not reached."""
+    import threading
+    import skelrepro.train as tr
+    did, cache = data_id(synthetic_root), tmp_path / "cache"
+    first, later = RunConfig("h36m", "walking", 25), RunConfig("h36m", "walking", 10)  # two groups
+    started, release, seen = threading.Event(), threading.Event(), {}
+    real = tr.train_group
+
+    def slow(runs, *a, **k):
+        if runs[0] == first:
+            started.set()
+            release.wait(60)
+        real(runs, *a, **k)
+    monkeypatch.setattr(tr, "train_group", slow)
+    worker = threading.Thread(target=tr.train_runs, args=([first, later], synthetic_root, did, 2),
+                              kwargs={"cache": cache, "progress": False})
+    worker.start()
+    assert started.wait(60)
+    seen["first"], seen["later"] = (tr._unlocked(r, did, cache) for r in (first, later))
+    release.set()
+    worker.join(60)
+    assert seen == {"first": False, "later": True}
+    assert all(snapshot_path(r, did, 2, cache).exists() for r in (first, later))
