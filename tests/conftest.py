@@ -49,3 +49,24 @@ def same_gradients():
             assert ref.abs().max() > 0, name
             torch.testing.assert_close(fast_grads[name], ref, rtol=1e-10, atol=1e-12, msg=name)
     return check
+
+
+@pytest.fixture
+def close_in_bf16():
+    """check(build, loss_of): the bf16 model's loss and gradients differ from the fp32
+    model's (bf16 did run) but only by bfloat16 rounding. ``build(bf16)`` -> model,
+    ``loss_of(model)`` -> its loss."""
+    def check(build, loss_of):
+        results = {}
+        for bf16 in (False, True):
+            model = build(bf16)
+            loss = loss_of(model)
+            loss.backward()
+            results[bf16] = (loss.item(), {n: p.grad.clone() for n, p in model.named_parameters()})
+        (l32, g32), (l16, g16) = results[False], results[True]
+        assert l16 != l32 and l16 == pytest.approx(l32, rel=1e-2)
+        for name, ref in g32.items():
+            assert not torch.equal(g16[name], ref), name
+            cos = torch.nn.functional.cosine_similarity(g16[name].flatten(), ref.flatten(), dim=0)
+            assert cos > 0.999, (name, cos.item())
+    return check

@@ -99,24 +99,14 @@ def test_lockstep_backward_matches_autograd(alpha, beta, same_gradients):
                    lambda: model.loss(window, 7, torch.Generator().manual_seed(7), lockstep=False))
 
 
-def test_bf16_matmuls_stay_close_to_fp32_and_keep_run_keys():
+def test_bf16_matmuls_stay_close_to_fp32_and_keep_run_keys(close_in_bf16):
     """crnn_bf16: the same loss and gradients up to bfloat16 rounding (fp32 master weights);
     the new field leaves every fp32 run's key as it was."""
     from skelrepro.runs import RunConfig
-    grads = {}
-    for bf16 in (False, True):
-        config = CRNNConfig(hidden=256, projection=256, fc=128, bf16=bf16)
-        model = CRNN(config, 54, torch.Generator().manual_seed(5)).train()
-        window = torch.randn(16, 10 + 10, 54, generator=torch.Generator().manual_seed(6))
-        loss = model.loss(window, 10, torch.Generator().manual_seed(7))
-        loss.backward()
-        grads[bf16] = (loss.item(), {n: p.grad.clone() for n, p in model.named_parameters()})
-    (l32, g32), (l16, g16) = grads[False], grads[True]
-    assert l16 != l32 and l16 == pytest.approx(l32, rel=1e-2)
-    for name, ref in g32.items():
-        assert not torch.equal(g16[name], ref), name  # bf16 did run
-        cos = torch.nn.functional.cosine_similarity(g16[name].flatten(), ref.flatten(), dim=0)
-        assert cos > 0.999, (name, cos.item())
+    window = torch.randn(16, 10 + 10, 54, generator=torch.Generator().manual_seed(6))
+    close_in_bf16(lambda bf16: CRNN(CRNNConfig(hidden=256, projection=256, fc=128, bf16=bf16), 54,
+                                    torch.Generator().manual_seed(5)).train(),
+                  lambda model: model.loss(window, 10, torch.Generator().manual_seed(7)))
     plain = RunConfig("h36m", "walking", 10, family="crnn", variant="crnn")
     assert "bf16" not in plain.describe()["model"]
     assert RunConfig("h36m", "walking", 10, family="crnn", variant="crnn_bf16").describe()["model"]["bf16"]

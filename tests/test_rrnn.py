@@ -45,20 +45,11 @@ def test_training_rollout_matches_autograd(one_hot, same_gradients):
     same_gradients(model, lambda: model.loss(window, 5), lambda: model.loss(window, 5, fast=False))
 
 
-def test_bf16_matmuls_stay_close_to_fp32_and_keep_run_keys():
+def test_bf16_matmuls_stay_close_to_fp32_and_keep_run_keys(close_in_bf16):
     from skelrepro.runs import RunConfig
-    grads = {}
-    for bf16 in (False, True):
-        model = RRNN(dataclasses.replace(VARIANTS["rrnn"], hidden=256, bf16=bf16), 54,
-                     torch.Generator().manual_seed(1))
-        window = torch.randn(16, 50 + 10, 54, generator=torch.Generator().manual_seed(2))
-        loss = model.loss(window, 10)
-        loss.backward()
-        grads[bf16] = (loss.item(), {n: p.grad.clone() for n, p in model.named_parameters()})
-    (l32, g32), (l16, g16) = grads[False], grads[True]
-    assert l16 != l32 and l16 == pytest.approx(l32, rel=1e-2)
-    for name, ref in g32.items():
-        cos = torch.nn.functional.cosine_similarity(g16[name].flatten(), ref.flatten(), dim=0)
-        assert not torch.equal(g16[name], ref) and cos > 0.999, (name, cos.item())
+    window = torch.randn(16, 50 + 10, 54, generator=torch.Generator().manual_seed(2))
+    close_in_bf16(lambda bf16: RRNN(dataclasses.replace(VARIANTS["rrnn"], hidden=256, bf16=bf16),
+                                    54, torch.Generator().manual_seed(1)),
+                  lambda model: model.loss(window, 10))
     plain = RunConfig("h36m", "walking", 10, family="rrnn", variant="rrnn")
     assert "bf16" not in plain.describe()["model"]  # fp32 runs keep their keys
