@@ -43,12 +43,10 @@ class Profile:
     # the convergence curves the reduced budgets are chosen from, per family (plan.CURVE_RUNS:
     # the C-RNN of notebook 04, RRNN and CSS of notebook 08)
     curves: dict[str, Curve] = field(default_factory=dict)
-    # notebook 04 (Skel-TNet): each C-RNN's budget, the Merging network's, the snapshot its
-    # SkelNets (plain and spatial) are read at (0: the headline budget ``iterations``; the
-    # runs are the headline ones, so a smaller value is a snapshot of them) and the horizons
+    # notebook 04 (Skel-TNet): each C-RNN's budget, the Merging network's and the horizons
+    # (its SkelNets, plain and spatial, are read at the headline budget ``iterations``)
     crnn_iterations: int = crnn.ITERATIONS
     merging_iterations: int = merging.ITERATIONS
-    skeltnet_skelnet_iterations: int = 0
     skeltnet_horizons: tuple[int, ...] = (10, 25)
     # notebook 08: the trained baselines' budgets and RRNN's horizons (CSS predicts 25
     # frames, its short-term errors are the first 10 of them)
@@ -65,7 +63,7 @@ class Profile:
 
     def budget(self, family: str) -> int:
         """The iterations notebooks 04 and 08 read a run of ``family`` at."""
-        return {"skelnet": self.skeltnet_skelnet_iterations or self.iterations,
+        return {"skelnet": self.iterations,
                 "crnn": self.crnn_iterations, "merging": self.merging_iterations,
                 "rrnn": self.rrnn_iterations, "css": self.css_iterations}[family]
 
@@ -85,12 +83,13 @@ CPU_GAP_ITERATIONS = 10_000
 # 1.060 / 1.051 / 1.040 / 1.035 / 1.025 at 250 / 500 / 1k / 2k / 3k / 4k / 5k / 7.5k / 10k /
 # 12.5k / 15k (zero-velocity 1.354): flat from 2k to 4k, and the next 0.05 costs 2.5-5x the
 # compute (the official 15k is 0.065 below 2k). ~24 C-RNNs x 2,000 x 0.3 s = 4 core-hours.
-# Its 24 SkelNets (plain and spatial, 11 actions + CMU) are read at 5,000 iterations, not the
-# headline 15,000: stacked four at a time they cost ~70-80 ms a model-iteration with two jobs,
-# so 15k would be ~8 core-hours. 5k keeps most of the gain the headline budget measures (the
-# long-term H3.6M average, previous trainer: 1.197 / 1.181 / 1.187 at 5k / 10k / 15k); the
-# runs are the headline ones, so going on to 15k for notebook 02 reuses them.
-CPU_SKELTNET_SKELNET_ITERATIONS = 5_000
+# Its 24 SkelNets (plain and spatial, 11 actions + CMU) are read at the headline 15,000, so
+# Table 5's SkelNet row is Table 1(b)'s. An earlier cpu profile read them at 5,000, where the
+# short-term SkelNet is barely ahead of zero-velocity (MoF10 0.809 against 0.819; 0.783 at
+# 15k): that measured a weak component, not the merge. Going on from 5k to 15k cost ~1.8
+# core-hours on the 2-core AMX machine (the spatial SkelNets, 1.6M parameters each, stack four
+# at a time at ~0.15 s an iteration per stack; the eleven plain ones, 0.37M, stack together at
+# ~0.12 s), and the 36 Merging networks that read them ~1 core-hour.
 CRNN_CURVE = Curve(crnn.ITERATIONS, (250, 500, 1_000, 2_000, 3_000, 4_000, 5_000, 7_500,
                                       10_000, 12_500))
 # The baselines (notebook 08). RRNN: ~0.8 s an iteration on one core (49 + T steps of a
@@ -149,7 +148,6 @@ PROFILES = {
                    gap_iterations=CPU_GAP_ITERATIONS,
                    gap_snapshots=tuple(s for s in GAP_SNAPSHOTS if s < CPU_GAP_ITERATIONS),
                    curves=CPU_CURVES, crnn_iterations=CPU_CRNN_ITERATIONS,
-                   skeltnet_skelnet_iterations=CPU_SKELTNET_SKELNET_ITERATIONS,
                    skeltnet_horizons=(10,), rrnn_iterations=CPU_RRNN_ITERATIONS,
                    css_iterations=CPU_CSS_ITERATIONS, rrnn_horizons=(10,),
                    noise_baselines=("CSS",)),

@@ -113,8 +113,11 @@ def test_skeltnet_merges_snapshots_that_earlier_jobs_keep(name):
     full, without_t = runs[("Skel-TNet", "h36m", "walking", t)], runs[("w/o T", "h36m", "walking", t)]
     assert [u.run for u in full.upstream] == [runs[("spatial", "h36m", "walking", t)], runs[("C-RNN", "h36m", "walking", t)]]
     assert [u.iteration for u in full.upstream] == [profile.budget("skelnet"), profile.crnn_iterations]
-    if name == "cpu":  # the Skel-TNet tables read the headline runs at an earlier snapshot
-        assert profile.budget("skelnet") == 5_000 < profile.iterations
+    # Table 5's SkelNet row is Table 1(b)'s model at Table 1(b)'s budget, not an earlier
+    # snapshot of it
+    headline = RunConfig("h36m", "walking", t)
+    budget = lambda table: {j.iterations for j in jobs((table,), AVAIL, profile) if headline in j.runs}  # noqa: E731
+    assert budget("skeltnet") == budget("skelnet") == {profile.iterations}
     assert without_t.upstream == full.upstream[:1]
     assert runs[("official flattening", "h36m", "walking", t)].upstream == full.upstream
     # Table 5's SkelNet row is the headline run of Table 1(b): one run in the cache
