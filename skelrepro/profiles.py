@@ -85,7 +85,7 @@ CPU_GAP_ITERATIONS = 10_000
 # compute (the official 15k is 0.065 below 2k). ~24 C-RNNs x 2,000 x 0.3 s = 4 core-hours.
 # Its 24 SkelNets (plain and spatial, 11 actions + CMU) are read at the headline 15,000, so
 # Table 5's SkelNet row is Table 1(b)'s. An earlier cpu profile read them at 5,000, where the
-# short-term SkelNet is barely ahead of zero-velocity (MoF10 0.809 against 0.819; 0.783 at
+# short-term SkelNet is barely ahead of zero-velocity (MoF10 0.809 against 0.819; 0.779 at
 # 15k): that measured a weak component, not the merge. Going on from 5k to 15k cost ~1.8
 # core-hours on the 2-core AMX machine (the spatial SkelNets, 1.6M parameters each, stack four
 # at a time at ~0.15 s an iteration per stack; the eleven plain ones, 0.37M, stack together at
