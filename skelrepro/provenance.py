@@ -1,4 +1,5 @@
-"""Where a table came from: commit, profile, data identity, seeds, wall time, machine."""
+"""Where a table came from: commit, trainer version, profile, data identity, seeds, wall
+time, machine."""
 from __future__ import annotations
 
 import os
@@ -11,6 +12,7 @@ import torch
 
 from .data.manifest import data_id
 from .data.synthetic import is_synthetic
+from .runs import CODE_VERSION
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -47,6 +49,9 @@ def provenance(profile: str, data_root: str | Path, seeds, started: float, **ext
     root = Path(data_root)
     return {
         "commit": (_git("rev-parse", "--short=12", "HEAD") or "unknown") + ("+dirty" if dirty else ""),
+        # the trainer whose runs made the table: a table older than the current version
+        # cannot be regenerated to the same numbers (runs.CODE_VERSION)
+        "trainer_code_version": CODE_VERSION,
         "profile": profile,
         "data": ("synthetic " if is_synthetic(root) else "") + data_id(root),
         "data_path": "synthetic" if is_synthetic(root) else display_path(root),

@@ -8,6 +8,7 @@ import pytest
 from skelrepro.data.io import DataError
 from skelrepro.context import context
 from skelrepro.reproduce import main, run
+from skelrepro.runs import CODE_VERSION
 
 
 def test_runner_writes_tables_with_provenance(tmp_path, synthetic_root):
@@ -22,6 +23,7 @@ def test_runner_writes_tables_with_provenance(tmp_path, synthetic_root):
     assert prov["profile"] == "smoke" and prov["data"].startswith("synthetic manifest-")
     assert prov["commit"] and prov["wall_s"] >= 0
     assert prov["data_path"] == "synthetic"
+    assert prov["trainer_code_version"] == CODE_VERSION
 
 
 def test_recorded_paths_are_relative_to_the_repository(tmp_path, synthetic_root):
