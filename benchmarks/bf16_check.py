@@ -15,8 +15,7 @@ import argparse
 import dataclasses
 
 from skelrepro.context import context
-from skelrepro.evaluation import evaluate
-from skelrepro.experiments import run_eval_data, run_predictor
+from skelrepro.experiments import evaluate_runs
 from skelrepro.plan import SHORT, baseline_runs, skeltnet_runs
 from skelrepro.studies import paired_difference
 from skelrepro.train import train_runs
@@ -43,11 +42,9 @@ def main() -> None:
     for protocol in ctx.profile.protocols:
         evals = {}
         for name, runs in (("fp32", fp32), ("bf16", bf16)):
-            evals[name] = {}
-            for action, run in runs.items():
-                predict = run_predictor(run, ctx.data_id, budget, ctx.device)
-                data = run_eval_data(run, ctx.root, action)
-                evals[name][("h36m", action)] = evaluate(data, action, protocol, SHORT, predict)
+            scored = evaluate_runs(list(runs.values()), ctx.root, ctx.avail, budget, protocol,
+                                   ctx.device)
+            evals[name] = {("h36m", action): ev for (_, action), ev in scored.items()}
         for action in args.actions:
             a, b = (evals[n][("h36m", action)].summary()["MoF10"] for n in ("fp32", "bf16"))
             print(f"  {protocol:7s} {action:12s} {a:.3f} / {b:.3f}  (bf16 - fp32 {b - a:+.3f})")

@@ -312,4 +312,4 @@ def _train_free(todo: list[RunConfig], root, data_id: str, iterations: int,
         return any([_worker(t) for t in tasks])
     with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
                              initializer=watch_parent, initargs=(os.getpid(),)) as pool:
-        return any(list(pool.map(_worker, tasks)))
+        return any(list(pool.map(_worker, tasks)))  # list: every task's error surfaces
