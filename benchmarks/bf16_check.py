@@ -14,11 +14,11 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from skelrepro.context import context
-from skelrepro.experiments import evaluate_runs
-from skelrepro.plan import SHORT, baseline_runs, skeltnet_runs
-from skelrepro.studies import paired_difference
-from skelrepro.train import train_runs
+from skelrepro.experiments.context import context
+from skelrepro.experiments.evaldata import evaluate_runs
+from skelrepro.experiments.plan import SHORT, baseline_runs, skeltnet_runs
+from skelrepro.experiments.studies import paired_difference
+from skelrepro.training.scheduler import train_runs
 
 
 def main() -> None:

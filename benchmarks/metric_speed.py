@@ -11,10 +11,10 @@ import time
 
 import numpy as np
 
-from skelrepro import experiments as ex
-from skelrepro.baselines import zero_velocity
-from skelrepro.metrics import FLOAT32_EPS, euler_errors, expmap_to_rotmat
-from skelrepro.protocol import SOURCE_LEN, test_windows, window_frames
+from skelrepro.experiments import headline as ex
+from skelrepro.models.zero_velocity import zero_velocity
+from skelrepro.eval.metrics import FLOAT32_EPS, euler_errors, expmap_to_rotmat
+from skelrepro.eval.protocol import SOURCE_LEN, test_windows, window_frames
 
 
 def matrix_form(r: np.ndarray) -> np.ndarray:

@@ -44,8 +44,9 @@ from skelrepro.models.rrnn import RRNN
 from skelrepro.models.rrnn import VARIANTS as RRNN_VARIANTS
 from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
 from skelrepro.data.parts import get_partition
-from skelrepro.runs import TrainConfig
-from skelrepro.train import _autograd_step, _step, set_threads
+from skelrepro.training.runs import TrainConfig
+from skelrepro.training.stacked import _autograd_step, _step
+from skelrepro.training.scheduler import set_threads
 
 
 class NaiveSkelNet(nn.Module):

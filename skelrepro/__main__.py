@@ -4,8 +4,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .data.io import DataError
-from .plan import TABLES
+from skelrepro.data.io import DataError
+from skelrepro.experiments.plan import TABLES
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -32,19 +32,19 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.command == "data" and args.data_command == "check":
-            from .data.check import check_folder, format_report
-            from .data.manifest import data_id
+            from skelrepro.data.check import check_folder, format_report
+            from skelrepro.data.manifest import data_id
             reports = check_folder(args.path)
             print(format_report(reports))
             print(f"data id: {data_id(args.path)}")
             return 1 if any(r.errors for r in reports) else 0
         if args.command == "data" and args.data_command == "synth":
-            from .data.synthetic import write_synthetic
+            from skelrepro.data.synthetic import write_synthetic
             print(write_synthetic(args.path, seed=args.seed))
             return 0
         if args.command == "train":
             from pathlib import Path
-            from .context import context
+            from skelrepro.experiments.context import context
             ctx = context(args.profile, str(Path(args.data).resolve()), device=args.device,
                           jobs=args.jobs)
             ctx.train(*args.tables, progress=True)

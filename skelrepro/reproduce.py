@@ -16,9 +16,9 @@ import sys
 import time
 from pathlib import Path
 
-from .context import context
-from .data.io import DataError
-from .provenance import REPO, display_path
+from skelrepro.experiments.context import context
+from skelrepro.data.io import DataError
+from skelrepro.reporting.provenance import REPO, display_path
 
 NOTEBOOKS = REPO / "notebooks"
 

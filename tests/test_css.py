@@ -10,12 +10,12 @@ import pandas as pd
 import pytest
 import torch
 
-from skelrepro import experiments as ex
+from skelrepro.experiments import evaldata as ex
 from skelrepro.data.manifest import data_id
 from skelrepro.data.specs import get_spec
-from skelrepro.engine import train_run
+from skelrepro.training.loop import train_run
 from skelrepro.models.css import CSS, PADDING, VARIANTS, parameter_count
-from skelrepro.runs import POOLED, RunConfig, snapshot_path
+from skelrepro.training.runs import POOLED, RunConfig, snapshot_path
 
 
 # Fewer filters and a smaller code: the same graph and updates at a fraction of the cost
@@ -124,7 +124,7 @@ def test_without_the_gan_term_the_discriminator_never_moves():
     opt, _ = model.configure_optimizer()
     d0 = _params(model.discriminator_parameters())
     draw = lambda: (torch.randn(2, 75, 54), ["walking", "eating"])  # noqa: E731
-    model.train_step(draw, opt, torch.Generator().manual_seed(0))
+    model.train_step(draw, 25, opt, torch.Generator().manual_seed(0))
     assert not any(_changed(d0, model.discriminator_parameters()))
     assert set(model.terms) == {"mse", "adversarial"}
 

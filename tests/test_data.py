@@ -130,7 +130,7 @@ def test_real_data_used_dims(real_root):
 def test_check_refuses_what_the_notebooks_would(synthetic_copy, capsys):
     """A too-short test file makes its action not evaluable, with the reason, before any
     notebook tries its windows; differing .txt/.txt.gz copies are an error naming both."""
-    from skelrepro.experiments import available
+    from skelrepro.experiments.evaldata import available
     short = synthetic_copy / "h3.6m/dataset/S5/eating_2.txt.gz"
     rows = gzip.decompress(short.read_bytes()).decode().splitlines()[:300]  # 150 frames at 25 fps
     short.write_bytes(gzip.compress(("\n".join(rows) + "\n").encode()))

@@ -15,14 +15,15 @@ import pandas as pd
 import pytest
 import torch
 
-from skelrepro import experiments as ex
-from skelrepro.checkpoints import resume_iteration
+from skelrepro.experiments import evaldata as ex
+from skelrepro.training import snapshots
+from skelrepro.training.checkpoints import resume_iteration
 from skelrepro.data.io import DataError
 from skelrepro.data.manifest import data_id
-from skelrepro.engine import train_run
+from skelrepro.training.loop import train_run
 from skelrepro.models import crnn
-from skelrepro.runs import RunConfig, TrainConfig, Upstream, run_seed, snapshot_path
-from skelrepro.train import train_runs
+from skelrepro.training.runs import RunConfig, TrainConfig, Upstream, run_seed, snapshot_path
+from skelrepro.training.scheduler import train_runs
 
 CRNN_RUN = RunConfig("h36m", "walking", 10, family="crnn", variant="crnn")
 CRNN_NARROW = dict(hidden=64, projection=64, fc=32)
@@ -49,7 +50,7 @@ def test_a_killed_crnn_run_resumes_to_the_same_weights(synthetic_root, tmp_path,
     log = pd.read_csv(whole / "runs" / CRNN_RUN.key(did) / "log.csv")
     assert list(log.columns) == ["iteration", "loss", "mse_forced", "mse_free"]  # both terms logged
     assert (log.loss > 0.1 * log.mse_free + log.mse_forced).all()  # plus the L2 term
-    init = ex.engine.build(CRNN_RUN, did, generator=torch.Generator().manual_seed(run_seed(CRNN_RUN, did, 2)))
+    init = snapshots.build(CRNN_RUN, did, generator=torch.Generator().manual_seed(run_seed(CRNN_RUN, did, 2)))
     assert not torch.equal(a["w_g"], init.w_g)  # it trained
 
 
@@ -109,16 +110,16 @@ def test_merging_trains_on_its_frozen_upstream_snapshots(synthetic_root, tmp_pat
     with pytest.raises(DataError, match="no snapshot of long_prior h36m/walking"):
         train_run(merging, synthetic_root, did, 4, progress=False)
     train_runs([u.run for u in merging.upstream], synthetic_root, did, 3, progress=False)
-    before = {k: v.clone() for k, v in ex.engine.load_snapshot(merging.upstream[1].run, did, 3).state_dict().items()}
+    before = {k: v.clone() for k, v in snapshots.load_snapshot(merging.upstream[1].run, did, 3).state_dict().items()}
     train_run(merging, synthetic_root, did, 4, progress=False)
-    model = ex.engine.load_snapshot(merging, did, 4)
+    model = snapshots.load_snapshot(merging, did, 4)
     assert set(model.state_dict()) == {"weights", *(f"layers.{i}.{p}" for i in range(6) for p in ("weight", "bias"))}
     assert not torch.equal(model.weights, torch.tensor([0.5, 0.5]))  # it trained
-    after = ex.engine.load_snapshot(merging.upstream[1].run, did, 3).state_dict()
+    after = snapshots.load_snapshot(merging.upstream[1].run, did, 3).state_dict()
     assert all(torch.equal(before[k], after[k]) for k in before)  # the upstream stayed frozen
     # the merged prediction is the network applied to the two upstream predictions
     obs = torch.randn(2, 50, 54)
-    p_s, p_t = (ex.engine.forecast(ex.engine.load_snapshot(u.run, did, 3))(obs, t_out) for u in merging.upstream)
+    p_s, p_t = (snapshots.forecast(snapshots.load_snapshot(u.run, did, 3))(obs, t_out) for u in merging.upstream)
     with torch.no_grad():
         merged = ex.run_predictor(merging, did, 4)(obs.double().numpy(), t_out)
         assert merged.shape == (2, t_out, 54)
@@ -129,12 +130,12 @@ def test_upstream_runs_and_their_iterations_enter_the_key():
     assert _merging_run(3).key("d") != _merging_run(4).key("d")
     other = dataclasses.replace(_merging_run(3), upstream=_merging_run(3).upstream[:1])
     with pytest.raises(ValueError, match="merges skelnet, crnn models; its upstream runs are skelnet"):
-        ex.engine.build(other, "d")
+        snapshots.build(other, "d")
     spatial, temporal = _merging_run(3).upstream
     elsewhere = dataclasses.replace(_merging_run(3), upstream=(
         spatial, Upstream(dataclasses.replace(temporal.run, action="eating"), 3)))
     with pytest.raises(ValueError, match="differs in action"):
-        ex.engine.build(elsewhere, "d")
+        snapshots.build(elsewhere, "d")
     assert "on long_prior@3 + crnn@3" in _merging_run(3).label()
 
 
@@ -186,8 +187,8 @@ def test_engine_runs_train_on_noisy_observed_frames_and_clean_targets(synthetic_
     """Table 4's noise for every engine family: the observed frames of each training window
     get N(0, std) from the run's own stream (checkpointed), the targets stay clean."""
     from skelrepro.models.rrnn import RRNN
-    from skelrepro.protocol import TrainSampler
-    from skelrepro.runs import load_for_run
+    from skelrepro.training.sampler import TrainSampler
+    from skelrepro.training.runs import load_for_run
     did = data_id(synthetic_root)
     run = RunConfig("h36m", "walking", 10, family="rrnn", variant="rrnn", noise_std=0.5)
     seen = []

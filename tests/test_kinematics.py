@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from skelrepro.kinematics import CMU_SKELETON, H36M_SKELETON, forward_kinematics
+from skelrepro.eval.kinematics import CMU_SKELETON, H36M_SKELETON, forward_kinematics
 
 
 @pytest.mark.parametrize("skeleton", [H36M_SKELETON, CMU_SKELETON])

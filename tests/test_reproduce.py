@@ -6,9 +6,9 @@ import pandas as pd
 import pytest
 
 from skelrepro.data.io import DataError
-from skelrepro.context import context
+from skelrepro.experiments.context import context
 from skelrepro.reproduce import main, run
-from skelrepro.runs import CODE_VERSION
+from skelrepro.training.runs import CODE_VERSION
 
 
 def test_runner_writes_tables_with_provenance(tmp_path, synthetic_root):
@@ -36,7 +36,7 @@ def test_recorded_paths_are_relative_to_the_repository(tmp_path, synthetic_root)
     for folder in (synthetic_root, out):  # recorded as ../..-relative paths, never absolute
         assert re.search(r"(?<!\.\.)" + re.escape(str(folder)), text) is None, folder
     assert "../" in text
-    from skelrepro.provenance import REPO
+    from skelrepro.reporting.provenance import REPO
     assert str(REPO) not in text  # papermill's input/output paths and the figures' too
 
 

@@ -46,7 +46,7 @@ def test_training_rollout_matches_autograd(one_hot, same_gradients):
 
 
 def test_bf16_matmuls_stay_close_to_fp32_and_keep_run_keys(close_in_bf16):
-    from skelrepro.runs import RunConfig
+    from skelrepro.training.runs import RunConfig
     window = torch.randn(16, 50 + 10, 54, generator=torch.Generator().manual_seed(2))
     close_in_bf16(lambda bf16: RRNN(dataclasses.replace(VARIANTS["rrnn"], hidden=256, bf16=bf16),
                                     54, torch.Generator().manual_seed(1)),

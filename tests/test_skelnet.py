@@ -7,13 +7,15 @@ import pandas as pd
 import pytest
 import torch
 
-from skelrepro import experiments as ex
+from skelrepro.experiments import evaldata, headline
+from skelrepro.reporting import export, names
 from skelrepro.data.manifest import data_id
 from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
-from skelrepro.plan import skelnet_runs
-from skelrepro.runs import RunConfig, TrainConfig, snapshot_path
+from skelrepro.experiments.plan import skelnet_runs
+from skelrepro.training.runs import RunConfig, TrainConfig, snapshot_path
 from skelrepro.models.skelnet_backprop import loss_and_grad
-from skelrepro.train import _autograd_step, _step, plan_groups, train_group
+from skelrepro.training.stacked import _autograd_step, _step, train_group
+from skelrepro.training.scheduler import plan_groups
 
 
 def make(variant, dataset="h36m", k=1, seed=0):
@@ -63,7 +65,7 @@ def test_fast_step_equals_autograd_step():
     target = torch.randn(2, 16, 5, 54, dtype=torch.float64)
     dropout = a.draw_dropout(5, 16)
     _autograd_step(a, obs, target, TrainConfig(), dropout)
-    from skelrepro.train import _clipped_sgd
+    from skelrepro.training.stacked import _clipped_sgd
     loss_and_grad(b, obs, target, TrainConfig().l2, dropout)
     _clipped_sgd(b, TrainConfig())
     for (name, p), q in zip(a.named_parameters(), b.parameters()):
@@ -151,7 +153,7 @@ def test_a_run_resumes_whatever_it_is_stacked_with(synthetic_root, tmp_path):
     a, b, c = (RunConfig("h36m", x, 10) for x in ("walking", "eating", "smoking"))
     train_group([a, b], synthetic_root, did, 8, cache=tmp_path / "x", checkpoint_every=4,
                 stop_after=5, progress=False)  # both checkpointed at 4
-    from skelrepro.train import resume_iteration, train_runs
+    from skelrepro.training.scheduler import resume_iteration, train_runs
     assert resume_iteration(b, did, tmp_path / "x") == 4
     train_group([c], synthetic_root, did, 4, cache=tmp_path / "x", progress=False)  # c alone to 4
     train_runs([b, c], synthetic_root, did, 8, cache=tmp_path / "x", progress=False)  # new stack
@@ -192,20 +194,20 @@ def test_run_key_covers_the_configuration():
 def test_exported_predictions_rescore_to_the_table(synthetic_root, tmp_path, monkeypatch):
     monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
     did = data_id(synthetic_root)
-    avail = ex.available(synthetic_root)
+    avail = evaldata.available(synthetic_root)
     runs = [RunConfig("h36m", "smoking", 25), skelnet_runs(avail, (0,))[4]]  # + the CMU pooled run
     assert runs[1].dataset == "cmu"
-    from skelrepro.train import train_runs
+    from skelrepro.training.scheduler import train_runs
     train_runs(runs, synthetic_root, did, 8, progress=False)
-    table, evals = ex.skelnet_table("table1a", runs, synthetic_root, avail, 8, ("srnn8",), ("MoF25",))
-    paths = ex.export_predictions(evals, tmp_path / "out", "table1a")
+    table, evals = headline.skelnet_table("table1a", runs, synthetic_root, avail, 8, ("srnn8",), ("MoF25",))
+    paths = export.export_predictions(evals, tmp_path / "out", "table1a")
     assert len(paths) == 1 + len(avail["cmu"])
     for path in paths:
         z = np.load(path)
         assert z["prediction"].dtype == np.float32 and z["prediction"].shape[:2] == (8, 25)
-        row = table[(table.method == ex.METHOD) & (table.action == str(z["action"]))
+        row = table[(table.method == names.METHOD) & (table.action == str(z["action"]))
                     & (table.dataset == str(z["dataset"]))]
-        assert ex.rescore(path)["MoF25"] == pytest.approx(row["value"].iloc[0], abs=1e-5)
+        assert export.rescore(path)["MoF25"] == pytest.approx(row["value"].iloc[0], abs=1e-5)
 
 
 RESULTS = Path(__file__).resolve().parents[1] / "results"
@@ -229,7 +231,7 @@ def test_committed_predictions_rescore_to_committed_tables(folder, table, metric
         z = np.load(path)
         row = ours[(ours.dataset == str(z["dataset"])) & (ours.action == str(z["action"]))
                    & (ours.method == str(z["method"]))]
-        assert ex.rescore(path)[metric] == pytest.approx(row["value"].iloc[0], abs=1e-5), path.name
+        assert export.rescore(path)[metric] == pytest.approx(row["value"].iloc[0], abs=1e-5), path.name
 
 
 def test_column_cut_diagnostic_on_committed_cmu_predictions():
@@ -239,36 +241,36 @@ def test_column_cut_diagnostic_on_committed_cmu_predictions():
     zv = pd.read_csv(RESULTS / "tables" / "zero_velocity.csv")
     zv = zv[(zv.dataset == "cmu") & (zv.protocol == "srnn8") & (zv.metric == "MoF25")]
     paths = sorted(folder.glob("cmu_*.npz"))
-    cut = ex.column_cut_table(paths)
-    assert set(cut.method) == {ex.METHOD, "zero-velocity"} and len(cut) == 2 * len(
-        [p for p in paths if str(np.load(p)["method"]) == ex.METHOD])
+    cut = headline.column_cut_table(paths)
+    assert set(cut.method) == {names.METHOD, "zero-velocity"} and len(cut) == 2 * len(
+        [p for p in paths if str(np.load(p)["method"]) == names.METHOD])
     assert (cut["first 96"] <= cut["every column"] + 1e-12).all()  # fewer dims, less error
     for _, row in cut[cut.method == "zero-velocity"].iterrows():
         # the held-still frame rebuilt from the file scores what notebook 01 reports
         assert row["every column"] == pytest.approx(zv[zv.action == row.action]["value"].iloc[0], abs=1e-5)
     path = paths[0]
-    assert ex.rescore(path, columns=117) == ex.rescore(path)
+    assert export.rescore(path, columns=117) == export.rescore(path)
 
 
 def test_test_set_selection_is_the_minimum_and_labelled(synthetic_root, tmp_path, monkeypatch):
     monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
     did = data_id(synthetic_root)
-    avail = ex.available(synthetic_root)
+    avail = evaldata.available(synthetic_root)
     runs = [RunConfig("h36m", "eating", 10)]
-    from skelrepro.train import train_runs
+    from skelrepro.training.scheduler import train_runs
     train_runs(runs, synthetic_root, did, 8, snapshots=(4,), progress=False)
-    values = [ex.skelnet_table("table1b", runs, synthetic_root, avail, it, ("srnn8",), ("MoF10",))[0]
-              .query("method == @ex.METHOD and action == 'eating'")["value"].iloc[0] for it in (4, 8)]
-    sel = ex.test_selection_table("table1b", runs, synthetic_root, avail, (4, 8), "MoF10")
+    values = [headline.skelnet_table("table1b", runs, synthetic_root, avail, it, ("srnn8",), ("MoF10",))[0]
+              .query("method == @names.METHOD and action == 'eating'")["value"].iloc[0] for it in (4, 8)]
+    sel = headline.test_selection_table("table1b", runs, synthetic_root, avail, (4, 8), "MoF10")
     row = sel[sel.action == "eating"].iloc[0]
-    assert row["value"] == pytest.approx(min(values)) and row["method"] == ex.SELECTED
+    assert row["value"] == pytest.approx(min(values)) and row["method"] == headline.SELECTED
     assert "TEST set" in row["note"]
 
 
 def test_two_trainers_sharing_a_cache_never_train_one_run_twice(synthetic_root, tmp_path):
     import threading
-    from skelrepro.checkpoints import run_lock
-    from skelrepro.train import train_runs
+    from skelrepro.training.checkpoints import run_lock
+    from skelrepro.training.scheduler import train_runs
     did, cache = data_id(synthetic_root), tmp_path / "cache"
     held, free = RunConfig("h36m", "walking", 10), RunConfig("h36m", "eating", 10)
     with run_lock(held, did, cache) as got:  # "another process" is training ``held``
@@ -289,7 +291,7 @@ def test_two_trainers_sharing_a_cache_never_train_one_run_twice(synthetic_root, 
 def test_a_trainer_locks_a_run_only_when_it_starts_it(synthetic_root, tmp_path, monkeypatch):
     """So a second trainer given the same list can take the runs the first has not reached."""
     import threading
-    import skelrepro.train as tr
+    import skelrepro.training.scheduler as tr
     did, cache = data_id(synthetic_root), tmp_path / "cache"
     first, later = RunConfig("h36m", "walking", 25), RunConfig("h36m", "walking", 10)  # two groups
     started, release, seen = threading.Event(), threading.Event(), {}

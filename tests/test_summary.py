@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from skelrepro import summary
+from skelrepro.experiments import summary
 
 
 def test_cells_and_layout(tmp_path):

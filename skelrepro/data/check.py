@@ -9,9 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .io import DataError, find_motion_file, read_motion_file
-from .manifest import read_manifest, verify_file
-from .specs import DATASETS, DatasetSpec, SeqId
+from skelrepro.data.io import DataError, find_motion_file, read_motion_file
+from skelrepro.data.manifest import read_manifest, verify_file
+from skelrepro.data.specs import DATASETS, DatasetSpec, SeqId
 
 
 @dataclass

@@ -12,8 +12,8 @@ from typing import Literal
 
 import numpy as np
 
-from .io import DataError, find_motion_file, read_motion_file
-from .specs import DatasetSpec, SeqId
+from skelrepro.data.io import DataError, find_motion_file, read_motion_file
+from skelrepro.data.specs import DatasetSpec, SeqId
 
 StatsMode = Literal["per_action", "pooled"]
 STD_EPS = 1e-4

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .specs import DATASETS
+from skelrepro.data.specs import DATASETS
 
 
 def _r(a: int, b: int) -> tuple[int, ...]:

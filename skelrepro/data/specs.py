@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from .io import DataError
+from skelrepro.data.io import DataError
 
 # A sequence is named (group, action, index): ("S5", "walking", 1) or ("test", "walking", 1).
 SeqId = tuple[str, str, int]

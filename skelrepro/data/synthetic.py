@@ -18,9 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .parts import get_partition
-from .manifest import MANIFEST, git_blob_sha1
-from .specs import CMU, H36M, DatasetSpec
+from skelrepro.data.parts import get_partition
+from skelrepro.data.manifest import MANIFEST, git_blob_sha1
+from skelrepro.data.specs import CMU, H36M, DatasetSpec
 
 FPS = 50
 VERSION = 3  # bump when the generated data change

@@ -26,7 +26,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .gru_rollout import GRURollout, Layer, glorot, tf_gru_cell
+from skelrepro.models.family import Family, Forecaster, dims
+from skelrepro.models.gru_rollout import GRURollout, Layer, glorot, tf_gru_cell
 
 LRELU_SLOPE = 0.2
 ITERATIONS = 15_000  # the official driver's budget (per action)
@@ -64,7 +65,7 @@ VARIANTS: dict[str, CRNNConfig] = {
 }
 
 
-class CRNN(nn.Module):
+class CRNN(Forecaster):
     """One C-RNN on ``dim`` normalized pose dims (kernels stored (in, out), as in TF)."""
 
     def __init__(self, config: CRNNConfig, dim: int, generator: torch.Generator | None = None):
@@ -147,7 +148,7 @@ class CRNN(nn.Module):
             forced = self.rollout(seed, t_out, given_in, keep[:, :n]) if c.alpha else None
             free = self.rollout(seed, t_out, keep=keep[:, n:]) if c.beta else None
         loss = c.l2 * self.l2_term()
-        self.terms = {}  # the unweighted MSEs, for the training log (engine.py)
+        self.terms = {}  # the unweighted MSEs, for the training log (training/loop.py)
         if c.alpha:
             self.terms["mse_forced"] = F.mse_loss(forced, target)
             loss = loss + c.alpha * self.terms["mse_forced"]

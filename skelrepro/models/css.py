@@ -29,6 +29,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from skelrepro.models.family import Family, Forecaster, dims
+
 ITERATIONS = 20_000  # the official default (its released checkpoint is 24,000, chosen on the test set)
 PADDING = {"h36m": "same", "cmu": "valid"}  # the official H3.6M and CMU encoders differ only so
 KERNEL, STRIDE = (2, 7), 2  # (time, pose dim)
@@ -101,7 +103,7 @@ class Encoder(nn.Module):
         return self.fc(h.permute(0, 2, 3, 1).flatten(1))
 
 
-class CSS(nn.Module):
+class CSS(Forecaster):
     """CSS on ``dim`` normalized pose dims; ``actions`` are the dataset's (the discriminator's
     one-hot code, alphabetical as the official LabelEncoder; the LTE's unused class logits)."""
 
@@ -208,7 +210,7 @@ class CSS(nn.Module):
                 p.grad = None
         optimizer.step()
 
-    def train_step(self, draw, optimizer: torch.optim.Optimizer,
+    def train_step(self, draw, t_out: int, optimizer: torch.optim.Optimizer,
                    generator: torch.Generator | None) -> torch.Tensor:
         """One official iteration: a discriminator step on one batch, then a generator step
         on a fresh one (``draw()`` -> (windows, action names)). Returns the generator's loss.

@@ -31,6 +31,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from skelrepro.models.family import Family, Forecaster, dims
+
 LRELU_SLOPE = 0.2
 ITERATIONS = 1_500  # the official README's command (its flag's default is 50,000)
 
@@ -61,7 +63,7 @@ VARIANTS: dict[str, MergingConfig] = {
 Forecast = Callable[[torch.Tensor, int], torch.Tensor]
 
 
-class Merging(nn.Module):
+class Merging(Forecaster):
     """Merges the (B, t_out, dim) predictions of its upstream models of the same windows.
     ``upstream`` (one per ``config.inputs``) is needed to train and predict from observed
     frames; the merge itself (``forward``) takes the predictions."""

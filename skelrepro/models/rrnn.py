@@ -22,7 +22,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .gru_rollout import GRURollout, Layer, glorot, tf_gru_cell
+from skelrepro.models.family import Family, Forecaster, dims
+from skelrepro.models.gru_rollout import GRURollout, Layer, glorot, tf_gru_cell
 
 ITERATIONS = 100_000  # the official driver's default
 DECODER = (Layer(),)  # the linear output projection
@@ -49,7 +50,7 @@ VARIANTS: dict[str, RRNNConfig] = {
 }
 
 
-class RRNN(nn.Module):
+class RRNN(Forecaster):
     """RRNN on ``dim`` normalized pose dims plus the action code."""
 
     def __init__(self, config: RRNNConfig, dim: int, generator: torch.Generator | None = None):

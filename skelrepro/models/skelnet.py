@@ -26,7 +26,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from ..data.parts import Partition, get_partition
+from skelrepro.data.parts import Partition, get_partition
 
 INIT_SCALE = 0.04  # every weight and bias ~ U(-0.04, 0.04), as the official code
 LRELU_SLOPE = 0.2

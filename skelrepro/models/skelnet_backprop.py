@@ -20,7 +20,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from .skelnet import LRELU_SLOPE, StackedSkelNet
+from skelrepro.models.skelnet import LRELU_SLOPE, StackedSkelNet
 
 _PRIOR = ("p1", "p2", "p3")
 

@@ -12,10 +12,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .data.dataset import load_sequence
-from .data.io import find_motion_file
-from .data.specs import get_spec
-from .kinematics import SKELETONS, forward_kinematics
+from skelrepro.data.dataset import load_sequence
+from skelrepro.data.io import find_motion_file
+from skelrepro.data.specs import get_spec
+from skelrepro.eval.kinematics import SKELETONS, forward_kinematics
 
 H36M_FPS = 25  # after the cut: the raw files are 50 Hz (the dataset's documentation)
 FEET = {"h36m": (3, 8), "cmu": (4, 10)}  # ankle joints of the two legs

@@ -15,18 +15,20 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .baselines import zero_velocity
-from .context import Context
-from .evaluation import evaluate
-from .nearest import grid_means
-from .experiments import (NEAREST, column_cut_table, cmu_per_action_actions, eval_data,
-                          evaluate_runs, nearest_table, zero_velocity_rows)
-from .paper import lookup
-from .plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION, CMU_GAP_REFERENCE, COMBINED,
-                   COMBINED_PER_ACTION, LONG, cmu_gap_runs)
-from .protocol import TRAINING, VALIDATION, split_windows
-from .runs import TrainConfig
-from .studies import paired_difference
+from skelrepro.models.zero_velocity import zero_velocity
+from skelrepro.experiments.context import Context
+from skelrepro.eval.evaluation import evaluate
+from skelrepro.models.nearest import grid_means
+from skelrepro.experiments.baselines import NEAREST, nearest_table
+from skelrepro.experiments.headline import column_cut_table
+from skelrepro.experiments.evaldata import (cmu_per_action_actions, eval_data, evaluate_runs,
+    zero_velocity_rows)
+from skelrepro.reporting.paper import lookup
+from skelrepro.experiments.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION,
+    CMU_GAP_REFERENCE, COMBINED, COMBINED_PER_ACTION, LONG, cmu_gap_runs)
+from skelrepro.eval.protocol import TRAINING, VALIDATION, split_windows
+from skelrepro.training.runs import TrainConfig
+from skelrepro.experiments.studies import paired_difference
 
 METRIC = "MoF25"
 ZV = "zero-velocity"
@@ -182,7 +184,7 @@ def diagnostic_summary(diag: pd.DataFrame) -> pd.DataFrame:
 
 
 def nearest_reference(ctx: Context) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """The model-free nearest-neighbour baseline (nearest.py) on every evaluable CMU action,
+    """The model-free nearest-neighbour baseline (models/nearest.py) on every evaluable CMU action,
     long-term, beside zero-velocity and the paper's SkelNet on the test windows (a baseline,
     not a selection: its k and match were chosen on validation), and its validation grid
     (MoF25 averaged over the actions with a held-out file; rows k, columns match)."""

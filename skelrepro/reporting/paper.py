@@ -6,7 +6,7 @@ papers' column order.
 """
 from __future__ import annotations
 
-from .data.specs import CMU_ACTIONS, H36M_ACTIONS
+from skelrepro.data.specs import CMU_ACTIONS, H36M_ACTIONS
 
 SOURCES = {
     "table1a": "Guo & Choi 2019, Table 1(a) (long-term MoF, 25 frames)",

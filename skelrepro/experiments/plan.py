@@ -12,8 +12,8 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-from .profiles import Profile
-from .runs import POOLED, RunConfig, TrainConfig, Upstream
+from skelrepro.experiments.profiles import Profile
+from skelrepro.training.runs import POOLED, RunConfig, TrainConfig, Upstream
 
 LONG, SHORT = 25, 10
 

@@ -14,14 +14,14 @@ from pathlib import Path
 import pandas as pd
 import torch
 
-from .data.io import DataError
-from .data.manifest import data_id
-from .data.synthetic import is_synthetic, synthetic_root_in, write_synthetic
-from .plan import Job, jobs, table_runs
-from .profiles import Profile, get_profile
-from .runs import RunConfig, cache_root
-from .provenance import REPO, display_path, provenance, repo_path
-from .tables import wide, write_table
+from skelrepro.data.io import DataError
+from skelrepro.data.manifest import data_id
+from skelrepro.data.synthetic import is_synthetic, synthetic_root_in, write_synthetic
+from skelrepro.experiments.plan import Job, jobs, table_runs
+from skelrepro.experiments.profiles import Profile, get_profile
+from skelrepro.training.runs import RunConfig, cache_root
+from skelrepro.reporting.provenance import REPO, display_path, provenance, repo_path
+from skelrepro.reporting.tables import wide, write_table
 
 @dataclass(frozen=True)
 class Context:
@@ -42,17 +42,17 @@ class Context:
 
     def runs(self, table: str) -> list[RunConfig]:
         """The runs behind one of notebook 02's tables or figures (plan.table_runs)."""
-        from .experiments import cmu_per_action_actions
+        from skelrepro.experiments.evaldata import cmu_per_action_actions
         return table_runs(table, self.avail, self.profile, cmu_per_action_actions(self.root, self.avail))
 
     def jobs_for(self, *tables: str) -> list[Job]:
-        from .experiments import cmu_per_action_actions
+        from skelrepro.experiments.evaldata import cmu_per_action_actions
         return jobs(tables, self.avail, self.profile, cmu_per_action_actions(self.root, self.avail))
 
     def train(self, *tables: str, progress: bool = False) -> None:
         """Train (or find in the cache) every run ``tables`` need, and say how many. Jobs of
         one budget train together, so the workers are better packed."""
-        from .train import train_runs
+        from skelrepro.training.scheduler import train_runs
         merged: dict = {}
         # runs that read other runs' snapshots (the Merging network) train after all others
         for job in sorted(self.jobs_for(*tables), key=lambda j: any(r.upstream for r in j.runs)):
@@ -82,7 +82,7 @@ def context(profile: str, data_dir: str | None = None, out_dir: str | None = Non
     """Resolve once: the data folder (``data_dir``, or the generated synthetic data for a
     synthetic profile), its identity and evaluable actions, and the output folder
     (``out_dir``, default results/ for real data, build/smoke for synthetic)."""
-    from .experiments import available
+    from skelrepro.experiments.evaldata import available
     prof = get_profile(profile)
     torch.set_num_threads(1)
     if data_dir:

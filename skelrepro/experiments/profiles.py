@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .models import crnn, css, merging, rrnn
-from .runs import PAPER_ITERATIONS
+from skelrepro.models import crnn, css, merging, rrnn
+from skelrepro.training.runs import PAPER_ITERATIONS
 
 
 @dataclass(frozen=True)
@@ -131,7 +131,7 @@ PROFILES = {
                      # CSS on 256 windows of every synthetic action: ~1.5 min of CI
                      baseline_protocols=("srnn8",), nearest_grid=((1, 5), (1, 10)),
                      # Table 4's CSS rows would be 6 more CSS runs (~1 min of CI); its
-                     # noise path is the engine's, tested on its own (tests/test_engine.py)
+                     # noise path is the generic loop's, tested on its own (tests/test_engine.py)
                      noise_baselines=("RRNN",)),
     # studies: 2,000 iterations per run (1/15 of the paper's), both readings of Table 4, a
     # budget set by compute: on a 2-core AVX-512 machine without AMX one SkelNet

@@ -2,7 +2,7 @@
 
 Both studies are long-term (25 frames) in the headline regime (H3.6M one model per action,
 CMU one pooled model), trained to the profile's study budget. Noise is applied by the
-harness, in training (``train.py``) and in evaluation (``evaluation.test_noise``), never
+harness, in training (``training/stacked.py``) and in evaluation (``evaluation.test_noise``), never
 inside a model, so any predictor can be put through Table 4.
 
 Eight test windows are few: :func:`paired_difference` compares two methods window by
@@ -14,15 +14,16 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .baselines import zero_velocity
-from .context import Context
-from .evaluation import evaluate
-from .experiments import eval_data, evaluate_runs, regime_note
-from .models.skelnet import parameter_count
-from .data.parts import get_partition
-from .plan import (BUDGET_CHECK, LONG, NOISE_LEVELS, NOISE_READINGS, TABLE3, TABLE3_EXTRA,
-                   noise_std, reading_iterations, study_runs)
-from .tables import attach_paper, summary_rows, with_aggregates
+from skelrepro.models.zero_velocity import zero_velocity
+from skelrepro.experiments.context import Context
+from skelrepro.eval.evaluation import evaluate
+from skelrepro.experiments.evaldata import eval_data, evaluate_runs
+from skelrepro.experiments.headline import regime_note
+from skelrepro.models.skelnet import parameter_count
+from skelrepro.data.parts import get_partition
+from skelrepro.experiments.plan import (BUDGET_CHECK, LONG, NOISE_LEVELS, NOISE_READINGS, TABLE3,
+    TABLE3_EXTRA, noise_std, reading_iterations, study_runs)
+from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
 
 METRIC = "MoF25"
 
@@ -236,7 +237,7 @@ def noise_curves(table: pd.DataFrame, protocol: str = "srnn8") -> pd.DataFrame:
 def paper_noise_rows(ctx: Context) -> dict | None:
     """The paper's Table 4 rows as {dataset: {method: {level: value}}} (for the figure);
     None on synthetic data, where the paper's numbers mean nothing."""
-    from .paper import PAPER
+    from skelrepro.reporting.paper import PAPER
     if ctx.synthetic:
         return None
     out: dict = {}
@@ -340,6 +341,6 @@ def budget_summary(conv: pd.DataFrame) -> str:
 
 def parameter_note(datasets: tuple[str, ...]) -> str:
     """Table 4's parameter column: SkelNet's computed count beside the paper's."""
-    from .paper import T4_PARAMETERS
+    from skelrepro.reporting.paper import T4_PARAMETERS
     counts = ", ".join(f"{d} {parameter_count('skelnet', d):,}" for d in datasets)
     return f"Parameters (Table 4's last column): SkelNet {counts} (paper: {T4_PARAMETERS['SkelNet']})."

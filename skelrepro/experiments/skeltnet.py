@@ -14,15 +14,17 @@ import numpy as np
 import pandas as pd
 import torch
 
-from .baselines import zero_velocity
-from .context import Context
-from .evaluation import evaluate
-from .experiments import (METHOD, SHORT_METRICS, LONG_METRICS, TABLE2_METRICS, export_predictions,
-                          run_actions, run_eval_data, run_predictor, split_curve)
-from .plan import CRNN_CURVE_RUN, SHORT, TABLE2_ACTIONS, skeltnet_runs
-from .runs import POOLED, RunConfig, run_dir, snapshot_path
-from .studies import paired_difference
-from .tables import attach_paper, summary_rows, with_aggregates
+from skelrepro.models.zero_velocity import zero_velocity
+from skelrepro.experiments.context import Context
+from skelrepro.eval.evaluation import evaluate
+from skelrepro.reporting.names import METHOD
+from skelrepro.eval.metrics import SHORT_METRICS, LONG_METRICS, TABLE2_METRICS
+from skelrepro.reporting.export import export_predictions
+from skelrepro.experiments.evaldata import run_actions, run_eval_data, run_predictor, split_curve
+from skelrepro.experiments.plan import CRNN_CURVE_RUN, SHORT, TABLE2_ACTIONS, skeltnet_runs
+from skelrepro.training.runs import POOLED, RunConfig, run_dir, snapshot_path
+from skelrepro.experiments.studies import paired_difference
+from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
 
 AVERAGE = "w/o M"  # Table 6: the two components averaged, nothing trained
 OURS = {"SkelNet": METHOD, "Skel-TNet": "Skel-TNet (ours)", "C-RNN": "C-RNN (ours)",

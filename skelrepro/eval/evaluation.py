@@ -11,10 +11,10 @@ from typing import Callable
 
 import numpy as np
 
-from .data.dataset import MotionData
-from .metrics import euler_errors, summarize
-from .data.parts import Partition
-from .protocol import SOURCE_LEN, Windows, window_frames, windows_for
+from skelrepro.data.dataset import MotionData
+from skelrepro.eval.metrics import euler_errors, summarize
+from skelrepro.data.parts import Partition
+from skelrepro.eval.protocol import SOURCE_LEN, Windows, window_frames, windows_for
 
 Predictor = Callable[[np.ndarray, int], np.ndarray]
 TEST_NOISE_SEED = 987654321

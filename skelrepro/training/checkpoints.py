@@ -16,7 +16,7 @@ try:
 except ImportError:  # Windows: no advisory locks; run one ``train`` at a time there
     fcntl = None
 
-from .runs import RunConfig, run_dir
+from skelrepro.training.runs import RunConfig, run_dir
 
 LOG_EVERY = 100  # iterations between two rows of a run's log
 

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import torch
 
-from .data.manifest import data_id
-from .data.synthetic import is_synthetic
-from .runs import CODE_VERSION
+from skelrepro.data.manifest import data_id
+from skelrepro.data.synthetic import is_synthetic
+from skelrepro.training.runs import CODE_VERSION
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _git(*args: str) -> str:

@@ -10,22 +10,29 @@ profile are set from one validation curve per family (``curves``).
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import pandas as pd
 import torch
 
-from .baselines import zero_velocity
-from .context import Context
-from .data.specs import get_spec
-from .evaluation import evaluate
-from . import nearest as nn
-from .experiments import (LONG_METRICS, NEAREST, SHORT_METRICS, TABLE2_METRICS, eval_data,
-                          export_predictions, nearest_grid, nearest_table, run_eval_data,
-                          run_predictor, split_curve)
-from .models import css, rrnn
-from .paper import T4_PARAMETERS
-from .plan import (BASELINES, CURVE_RUNS, LONG, NOISE_LEVELS, SHORT, TABLE2_ACTIONS,
-                   baseline_noise_runs, baseline_runs, noise_std)
-from .tables import attach_paper, summary_rows, with_aggregates
+from skelrepro.data.io import DataError
+from skelrepro.data.specs import get_spec
+from skelrepro.data.synthetic import is_synthetic
+from skelrepro.eval.evaluation import evaluate
+from skelrepro.eval.metrics import LONG_METRICS, SHORT_METRICS, TABLE2_METRICS
+from skelrepro.eval.protocol import SOURCE_LEN
+from skelrepro.experiments.context import Context
+from skelrepro.experiments.evaldata import eval_data, run_eval_data, run_predictor, split_curve
+from skelrepro.experiments.plan import (BASELINES, CURVE_RUNS, LONG, NOISE_LEVELS, SHORT,
+                                        TABLE2_ACTIONS, baseline_noise_runs, baseline_runs,
+                                        noise_std)
+from skelrepro.models import css, rrnn
+from skelrepro.models.nearest import (GRID_K, GRID_MATCH, Choice, choose, library_ids,
+                                      nearest_neighbour, validation_grid)
+from skelrepro.models.zero_velocity import zero_velocity
+from skelrepro.reporting.export import export_predictions
+from skelrepro.reporting.paper import T4_PARAMETERS
+from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
 
 OURS = {"RRNN": "RRNN, Residual (SA) (ours)", "CSS": "CSS (ours)"}
 ZV = "zero-velocity"
@@ -135,7 +142,7 @@ def table2(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
 
 
 def nearest(ctx: Context) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """The nearest-neighbour continuation (nearest.py, ours, no training) per action at
+    """The nearest-neighbour continuation (models/nearest.py, ours, no training) per action at
     both horizons, (k, match) chosen on validation per dataset and horizon; and the grid."""
     return nearest_table(ctx.root, ctx.avail, protocols(ctx), (SHORT, LONG), ctx.profile.nearest_grid)
 
@@ -165,15 +172,15 @@ def export(ctx: Context, evals: dict, t_out: int) -> list:
     return paths
 
 
-def nearest_choices(ctx: Context, t_out: int = LONG) -> dict[str, nn.Choice]:
+def nearest_choices(ctx: Context, t_out: int = LONG) -> dict[str, Choice]:
     """dataset -> the nearest neighbour's (k, match) at ``t_out``, chosen on validation as
     its Table 1 rows choose it (the same grid, recomputed: it is deterministic)."""
     grid = ctx.profile.nearest_grid
-    return {dataset: nn.choose(nearest_grid(ctx.root, dataset, actions, t_out, grid))
+    return {dataset: choose(nearest_grid(ctx.root, dataset, actions, t_out, grid))
             for dataset, actions in ctx.avail.items() if actions}
 
 
-def noise_evaluations(ctx: Context, protocol: str, choices: dict[str, nn.Choice]) -> dict[tuple, dict]:
+def noise_evaluations(ctx: Context, protocol: str, choices: dict[str, Choice]) -> dict[tuple, dict]:
     """(method, level) -> {(dataset, action): Evaluation} under Table 4's protocol (long-term,
     noise of std = level on the observed frames of every test window) for each baseline the
     profile trains with noise (plan.baseline_noise_runs: trained with the same noise), the
@@ -192,14 +199,14 @@ def noise_evaluations(ctx: Context, protocol: str, choices: dict[str, nn.Choice]
         for dataset, actions in ctx.avail.items():
             for action in actions:
                 data = eval_data(dataset, ctx.root, action)
-                predict = nn.nearest_neighbour(data, action, choices[dataset])
+                predict = nearest_neighbour(data, action, choices[dataset])
                 for method, f in ((NEAREST, predict), (ZV, zero_velocity)):
                     out.setdefault((method, level), {})[(dataset, action)] = evaluate(
                         data, action, protocol, LONG, f, sigma)
     return out
 
 
-def _noise_note(ctx: Context, method: str, sigma: float, choice: nn.Choice) -> str:
+def _noise_note(ctx: Context, method: str, sigma: float, choice: Choice) -> str:
     if method in PAPER_NAMES:
         return (f"noise std {sigma:.3f} on the inputs in training and test (targets clean); "
                 f"{budget_note(ctx, PAPER_NAMES[method])}")
@@ -207,7 +214,7 @@ def _noise_note(ctx: Context, method: str, sigma: float, choice: nn.Choice) -> s
     return where if method == ZV else f"{where}; {choice.label()} (Table 1(a)'s choice, on clean validation)"
 
 
-def table4(ctx: Context, evals: dict[str, dict], choices: dict[str, nn.Choice]) -> pd.DataFrame:
+def table4(ctx: Context, evals: dict[str, dict], choices: dict[str, Choice]) -> pd.DataFrame:
     """The baselines' rows of Table 4 (metric ``noise <level>``: long-term MoF with that noise),
     beside the paper's published averages. ``evals``: protocol -> noise_evaluations()."""
     metric = LONG_METRICS[-1]
@@ -222,3 +229,54 @@ def table4(ctx: Context, evals: dict[str, dict], choices: dict[str, nn.Choice]) 
                                      note=_noise_note(ctx, method, sigma, choices[dataset]))
     return attach_paper(with_aggregates(rows), "table4", PAPER_NAMES, real_data=not ctx.synthetic,
                         published_averages=True)
+
+
+NEAREST = "nearest neighbour (ours)"
+
+
+def nearest_grid(root: str | Path, dataset: str, actions: list[str], t_out: int,
+                 grid: tuple[tuple[int, ...], tuple[int, ...]] | None = None) -> pd.DataFrame:
+    """The nearest neighbour's validation grid at ``t_out``: the horizon's last metric for
+    every (k, match) of ``grid`` = (ks, matches) (None: GRID_K x GRID_MATCH) on the
+    held-out training files of every action that has one long enough."""
+    ks, matches = grid or (GRID_K, GRID_MATCH)
+    metric = (SHORT_METRICS if t_out == SHORT else LONG_METRICS)[-1]
+    held = {a: d for a in actions
+            if (d := eval_data(dataset, root, a, holdout=True)).val
+            and any(len(v) > SOURCE_LEN + t_out + d.spec.train_start_low
+                    for k, v in d.val.items() if k[1] == a)}
+    if not held:
+        raise DataError(f"{get_spec(dataset).title}: no action has a validation file "
+                        f"long enough for T = {t_out}")
+    return validation_grid(held, t_out, metric, ks, matches).assign(dataset=dataset, t_out=t_out)
+
+
+def nearest_table(root: str | Path, avail: dict[str, list[str]], protocols: tuple[str, ...],
+                  t_outs: tuple[int, ...] = (SHORT, LONG),
+                  grid: tuple[tuple[int, ...], tuple[int, ...]] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The nearest-neighbour baseline (models/nearest.py) on every evaluable action, its (k, match)
+    chosen per dataset and horizon on the validation files (nearest_grid: the table's MoF
+    averaged over the actions that have one). Returns the table and the grids behind it."""
+    rows, grids = [], []
+    for dataset, actions in avail.items():
+        for t_out in t_outs:
+            metrics = SHORT_METRICS if t_out == SHORT else LONG_METRICS
+            scores = nearest_grid(root, dataset, actions, t_out, grid)
+            choice = choose(scores)
+            grids.append(scores)
+            n_choices = scores[["k", "match"]].drop_duplicates().shape[0]
+            note = (f"{choice.label()}, chosen on validation ({metrics[-1]} averaged over the "
+                    f"held-out training files of {scores['action'].nunique()} actions, "
+                    f"{n_choices} choices); no training")
+            for action in actions:
+                data = eval_data(dataset, root, action)
+                predict = nearest_neighbour(data, action, choice)
+                own = data.train_ids(action) == library_ids(data, action)
+                for protocol in protocols:
+                    ev = evaluate(data, action, protocol, t_out, predict)
+                    rows += summary_rows(dataset, protocol, NEAREST, action, ev.summary(), t_out,
+                                         len(ev.windows), metrics, note=note if own else
+                                         note + "; no training file of its own: matched "
+                                                "against every action's")
+    table = attach_paper(with_aggregates(rows), "zero_velocity", {}, real_data=not is_synthetic(root))
+    return table, pd.concat(grids, ignore_index=True)

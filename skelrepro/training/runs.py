@@ -16,11 +16,11 @@ import zlib
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
-from .data.dataset import STANDARD_RATE, MotionData, load
-from .data.specs import get_spec
-from .models import crnn, css, merging, rrnn, skelnet
+from skelrepro.data.dataset import STANDARD_RATE, MotionData, load
+from skelrepro.data.specs import get_spec
+from skelrepro.models import crnn, css, merging, rrnn, skelnet
 
-# A run's family says which model it trains and how (engine.py); each family names its
+# A run's family says which model it trains and how (training/loop.py); each family names its
 # variants (configurations) in its own module
 FAMILIES = {"skelnet": skelnet.VARIANTS, "crnn": crnn.VARIANTS, "merging": merging.VARIANTS,
             "rrnn": rrnn.VARIANTS, "css": css.VARIANTS}
@@ -144,8 +144,8 @@ def snapshot_path(run: RunConfig, data_id: str, iteration: int, cache: Path | No
 
 def run_seed(run: RunConfig, data_id: str, stream: int) -> int:
     """The seed of one of a run's random streams: 0 the sampler; 1 SkelNet's input noise,
-    an engine model's dropout; 2 the initial weights (and SkelNet's dropout after them);
-    3 an engine model's input noise."""
+    a generic-loop model's dropout; 2 the initial weights (and SkelNet's dropout after them);
+    3 a generic-loop model's input noise."""
     return zlib.crc32(f"{run.key(data_id)}/{stream}".encode())
 
 

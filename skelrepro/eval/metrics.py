@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .data.specs import EulerSpec
+from skelrepro.data.specs import EulerSpec
 
 FLOAT32_EPS = float(np.finfo(np.float32).eps)
 
@@ -127,3 +127,8 @@ def table_aggregate(values: list[float]) -> tuple[float, float]:
     """Mean and sample std (ddof 1) over actions, as the paper's 'Average/SD' column."""
     arr = np.asarray(values, dtype=np.float64)
     return float(arr.mean()), float(arr.std(ddof=1)) if len(arr) > 1 else float("nan")
+
+
+SHORT_METRICS = ("80ms", "160ms", "240ms", "320ms", "400ms", "MoF10")
+LONG_METRICS = ("560ms", "1000ms", "MoF25")
+TABLE2_METRICS = ("80ms", "160ms", "240ms", "320ms", "400ms")

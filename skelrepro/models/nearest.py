@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .data.dataset import MotionData
-from .evaluation import Predictor, evaluate
+from skelrepro.data.dataset import MotionData
+from skelrepro.eval.evaluation import Predictor, evaluate
 
 GRID_K = (1, 2, 3, 5, 10, 20, 50, 100)
 GRID_MATCH = (1, 2, 3, 5, 10, 20, 30, 50)

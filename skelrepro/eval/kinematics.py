@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .metrics import expmap_to_rotmat
+from skelrepro.eval.metrics import expmap_to_rotmat
 
 
 @dataclass(frozen=True)

@@ -18,12 +18,12 @@ A window is 50 observed frames (49 "encoder" frames and the last observed frame 
 from __future__ import annotations
 
 from dataclasses import dataclass
-
 import numpy as np
 
-from .data.dataset import MotionData
-from .data.io import DataError
-from .data.specs import SeqId
+from skelrepro.data.dataset import MotionData
+from skelrepro.data.io import DataError
+from skelrepro.data.specs import SeqId
+
 
 SOURCE_LEN = 50  # observed frames per window (index 49 = the seed / last observed frame)
 SRNN_SEED = 1234567890
@@ -131,51 +131,3 @@ def window_frames(data: MotionData, windows: Windows) -> np.ndarray:
     length = SOURCE_LEN + windows.t_out
     source = getattr(data, windows.split)
     return np.stack([source[s][v : v + length] for s, v in zip(windows.seqs, windows.starts)])
-
-
-class TrainSampler:
-    """Training batches as in the reference code: sequences uniform with replacement,
-    start uniform in [low, n - (source_len + t_out)), from a seeded numpy RandomState.
-    ``source_len``: observed frames per window, 50 (SkelNet) unless a family's code drew
-    fewer (the C-RNN's 10).
-
-    Sequences at other row rates (``data.resampled``, speed augmentation) join the pool as
-    sequences of their own; those too short for one window are left out (``skipped``).
-    """
-
-    def __init__(self, data: MotionData, action: str | None, t_out: int, seed: int,
-                 source_len: int = SOURCE_LEN):
-        self.ids = data.train_ids(action)
-        if not self.ids:
-            raise DataError(f"no training sequences for {action!r}")
-        self.low = data.spec.train_start_low
-        self.t_out, self.source_len = t_out, source_len
-        length = source_len + t_out
-        extra = {k: v for k, v in data.resampled.items() if action is None or k[0][1] == action}
-        self.skipped = [k for k, v in extra.items() if len(v) - length <= self.low]
-        kept = [k for k in extra if k not in self.skipped]
-        self.seqs = [data.normalize(data.train[k]) for k in self.ids] + [
-            data.normalize(extra[k]) for k in kept]
-        self.actions = [k[1] for k in self.ids] + [k[0][1] for k in kept]
-        self.rng = np.random.RandomState(seed)
-
-    def batch(self, size: int) -> np.ndarray:
-        """(size, source_len + t_out, dim) normalized windows."""
-        return self.labelled_batch(size)[0]
-
-    def labelled_batch(self, size: int) -> tuple[np.ndarray, list[str]]:
-        """The windows of ``batch`` and the action of each (a conditional model's label)."""
-        length = self.source_len + self.t_out
-        keys = self.rng.randint(0, len(self.seqs), size)
-        out = []
-        for k in keys:
-            seq = self.seqs[k]
-            start = self.rng.randint(self.low, len(seq) - length)
-            out.append(seq[start : start + length])
-        return np.stack(out), [self.actions[k] for k in keys]
-
-    def state(self) -> dict:
-        return {"rng": self.rng.get_state()}
-
-    def load_state(self, state: dict) -> None:
-        self.rng.set_state(state["rng"])

@@ -1,0 +1,136 @@
+"""What evaluation reads, shared by every notebook: the evaluable actions, the data each
+action is scored with (cached per process), a run's snapshot as a predictor, and the
+zero-velocity rows every table shows.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+import numpy as np
+import pandas as pd
+
+from skelrepro.models.zero_velocity import zero_velocity
+from skelrepro.data.check import evaluable_actions, trainable_actions
+from skelrepro.data.dataset import load
+from skelrepro.data.io import DataError
+from skelrepro.data.specs import CMU, H36M, get_spec
+from skelrepro.data.manifest import data_id
+from skelrepro.data.synthetic import is_synthetic
+from skelrepro.eval.evaluation import evaluate
+from skelrepro.eval.protocol import TRAINING, VALIDATION
+from skelrepro.experiments.plan import LONG, SHORT
+from skelrepro.training.snapshots import load_snapshot, predictor
+from skelrepro.training.runs import POOLED, RunConfig, snapshot_path
+from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
+from skelrepro.eval.metrics import LONG_METRICS, SHORT_METRICS
+
+
+def available(root: str | Path) -> dict[str, list[str]]:
+    """Evaluable actions per dataset found under ``root``. A dataset whose folder is absent
+    is not listed; a corrupt file in one that is present raises DataError naming it."""
+    out = {}
+    for spec in (H36M, CMU):
+        try:
+            spec.locate(root)
+        except DataError:
+            continue
+        out[spec.name] = evaluable_actions(spec, root)
+    return out
+
+
+def eval_data(dataset: str, root: str | Path, action: str, pooled: bool | None = None,
+              holdout: bool = False):
+    """The data an action is evaluated with. By default the regime of our SkelNet tables:
+    H3.6M per-action statistics (the official code), CMU pooled statistics (Li et al.).
+    ``holdout``: statistics without the validation sequences, which are loaded too.
+    Cached per process."""
+    return _eval_data(dataset, str(root), action, dataset == "cmu" if pooled is None else pooled,
+                      holdout)
+
+
+@lru_cache(maxsize=64)
+def _eval_data(dataset: str, root: str, action: str, pooled: bool, holdout: bool):
+    spec = get_spec(dataset)
+    if pooled:
+        return load(spec, root, evaluable_actions(spec, root), stats="pooled", holdout=holdout)
+    return load(spec, root, action, stats="per_action", holdout=holdout)
+
+
+def run_eval_data(run: RunConfig, root: str | Path, action: str):
+    """Test (and validation) data normalized with the statistics ``run`` was trained with."""
+    return eval_data(run.dataset, root, action,
+                     pooled=run.action == POOLED or run.stats == "pooled", holdout=run.holdout)
+
+
+def zero_velocity_table(root: str | Path, avail: dict[str, list[str]],
+                        protocols: tuple[str, ...]) -> pd.DataFrame:
+    """Zero-velocity on every evaluable action: 80-400 ms and MoF10 at T = 10, 560/1000 ms
+    and MoF25 at T = 25 (the horizons the two test sets are defined for)."""
+    rows = []
+    for dataset, actions in avail.items():
+        for action in actions:
+            for protocol in protocols:
+                for t_out, metrics in ((SHORT, SHORT_METRICS), (LONG, LONG_METRICS)):
+                    rows += zero_velocity_rows(dataset, root, action, protocol, t_out, metrics)
+    return attach_paper(with_aggregates(rows), "zero_velocity", {"zero-velocity": "zero-velocity"},
+                        real_data=not is_synthetic(root))
+
+
+def zero_velocity_rows(dataset: str, root: str | Path, action: str, protocol: str, t_out: int,
+                       metrics: tuple[str, ...]) -> list[dict]:
+    """Zero-velocity's rows for one action, protocol and horizon (the floor every table shows)."""
+    ev = evaluate(eval_data(dataset, root, action), action, protocol, t_out, zero_velocity)
+    return summary_rows(dataset, protocol, "zero-velocity", action, ev.summary(), t_out,
+                        len(ev.windows), metrics)
+
+
+def cmu_per_action_actions(root: str | Path, avail: dict[str, list[str]]) -> tuple[str, ...]:
+    """Evaluable CMU actions that have training files of their own."""
+    if "cmu" not in avail:
+        return ()
+    own = set(trainable_actions(CMU, root))
+    return tuple(a for a in avail["cmu"] if a in own)
+
+
+def run_predictor(run: RunConfig, data_id: str, iteration: int, device: str = "cpu"):
+    """``run``'s snapshot at ``iteration`` as an evaluation.Predictor, whatever its family."""
+    return predictor(load_snapshot(run, data_id, iteration, device), device)
+
+
+def run_actions(run: RunConfig, avail: dict[str, list[str]]) -> list[str]:
+    """Actions a run is evaluated on: its own, or every evaluable one for a pooled model."""
+    return list(avail.get(run.dataset, [])) if run.action == POOLED else [run.action]
+
+
+def split_curve(run: RunConfig, root: str | Path, avail: dict[str, list[str]],
+                iterations: list[int], label: str, t_out: int, metric: str,
+                device: str = "cpu") -> pd.DataFrame:
+    """A run trained with validation held out, scored on its training windows and on the
+    held-out files at every snapshot it has among ``iterations`` (``metric`` averaged over
+    the actions it is evaluated on), with zero-velocity as the level (a row without
+    iterations): the curve a reduced budget is read off, in plots.plot_split_curves' layout."""
+    did, rows = data_id(root), []
+    actions = run_actions(run, avail)
+    data = {a: run_eval_data(run, root, a) for a in actions}
+    for split in (TRAINING, VALIDATION):
+        for it in sorted(set(iterations)):
+            if snapshot_path(run, did, it).exists():
+                predict = run_predictor(run, did, it, device)
+                value = np.mean([evaluate(data[a], a, split, t_out, predict).summary()[metric] for a in actions])
+                rows.append(dict(label=label, split=split, iteration=it, action="average", value=value))
+        value = np.mean([evaluate(data[a], a, split, t_out, zero_velocity).summary()[metric] for a in actions])
+        rows.append(dict(label="zero-velocity", split=split, iteration=None, action="average", value=value))
+    return pd.DataFrame(rows)
+
+
+def evaluate_runs(runs: list[RunConfig], root: str | Path, avail: dict[str, list[str]],
+                  iteration: int, protocol: str, device: str = "cpu") -> dict:
+    """(run, action) -> Evaluation on ``protocol`` at each run's own horizon."""
+    did = data_id(root)
+    out = {}
+    for run in runs:
+        predict = run_predictor(run, did, iteration, device)
+        for action in run_actions(run, avail):
+            data = run_eval_data(run, root, action)
+            out[(run, action)] = evaluate(data, action, protocol, run.t_out, predict, run.noise_std)
+    return out

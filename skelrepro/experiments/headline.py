@@ -1,0 +1,167 @@
+"""Notebook 02: SkelNet's headline tables (1a, 1b, 2), Figure 2, the test-set-selection
+diagnostic and the CMU column diagnostic.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+import numpy as np
+import pandas as pd
+
+from skelrepro.data.manifest import data_id
+from skelrepro.data.synthetic import is_synthetic
+from skelrepro.eval.evaluation import evaluate
+from skelrepro.models.skelnet import VARIANTS, parameter_count
+from skelrepro.data.parts import get_partition
+from skelrepro.reporting import paper as paper_numbers
+from skelrepro.training.runs import POOLED, RunConfig, run_dir
+from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
+from skelrepro.reporting.names import METHOD, PER_ACTION, method_of
+from skelrepro.experiments.evaldata import (evaluate_runs, run_eval_data, run_predictor,
+    zero_velocity_rows)
+from skelrepro.reporting.export import rescore
+
+
+PAPER_METHODS = {METHOD: "SkelNet", PER_ACTION: "SkelNet"}
+
+
+def skelnet_table(table: str, runs: list[RunConfig], root: str | Path,
+                  avail: dict[str, list[str]], iteration: int, protocols: tuple[str, ...],
+                  metrics: tuple[str, ...], actions: tuple[str, ...] | None = None,
+                  device: str = "cpu") -> tuple[pd.DataFrame, dict]:
+    """SkelNet rows (mean over seeds) beside zero-velocity and the paper.
+
+    Returns the table and the srnn8 evaluations of the first seed (for predictions/plots).
+    Actions listed in ``actions`` but not evaluable get a row saying so.
+    """
+    rows, first = [], {}
+    for protocol in protocols:
+        evals = evaluate_runs(runs, root, avail, iteration, protocol, device)
+        if protocol == "srnn8":
+            first = {k: v for k, v in evals.items() if k[0].seed == runs[0].seed}
+        by_action: dict = {}
+        for (run, action), ev in evals.items():
+            if actions is None or action in actions:
+                by_action.setdefault((run.dataset, action, method_of(run)), []).append((run, ev))
+        done = set()
+        for (dataset, action, method), items in by_action.items():
+            rows += _skelnet_rows(dataset, protocol, action, method, items, metrics, iteration)
+            if (dataset, action) in done:
+                continue
+            done.add((dataset, action))
+            rows += zero_velocity_rows(dataset, root, action, protocol, runs[0].t_out, metrics)
+    for action in actions or ():
+        for dataset in sorted({r.dataset for r in runs}):
+            if action not in avail.get(dataset, []):
+                rows += [dict(dataset=dataset, protocol="srnn8", method=METHOD, action=action,
+                              metric=m, value=np.nan, t_out=runs[0].t_out, n_windows=0,
+                              note=f"{action}: not evaluable (test files missing from the data folder)")
+                         for m in metrics]
+    return attach_paper(with_aggregates(rows), table, PAPER_METHODS, real_data=not is_synthetic(root)), first
+
+
+def regime_note(pooled: bool) -> str:
+    """How a SkelNet row was trained: one pooled model, or one model per action."""
+    return ("one model on all actions, pooled stats" if pooled
+            else "one model per action, per-action stats")
+
+
+def _skelnet_rows(dataset, protocol, action, method, items, metrics, iteration) -> list[dict]:
+    """One action's rows: the mean over the seeds' evaluations, with how they were made."""
+    summaries = pd.DataFrame([ev.summary() for _, ev in items])[list(metrics)]
+    run, ev = items[0]
+    seeds = sorted(r.seed for r, _ in items)
+    regime = regime_note(run.action == POOLED)
+    spread = (f"mean of seeds {seeds}, seed sd " + ", ".join(f"{m} {v:.3f}" for m, v in
+                                                           summaries.std(ddof=1).items())
+              if len(seeds) > 1 else f"seed {seeds[0]}")
+    note = f"{regime}; {iteration} iterations, last model (no test-set selection); {spread}"
+    return summary_rows(dataset, protocol, method, action, summaries.mean().to_dict(), run.t_out,
+                        len(ev.windows), metrics, note=note)
+
+
+# The official SkelNet loader reads only the first 96 of the 117 CMU columns (32 of 39
+# triplets), so a metric over its data would skip the last seven triplets.
+OFFICIAL_CMU_COLUMNS = 96
+
+
+def column_cut_table(paths: list[Path], columns: int = OFFICIAL_CMU_COLUMNS) -> pd.DataFrame:
+    """Diagnostic, not a result: exported CMU predictions (and zero-velocity on the same
+    windows) scored on every column and on the first ``columns`` only, beside the paper's
+    SkelNet. It measures how much of the CMU gap a different dim set could explain."""
+    rows = []
+    for path in paths:
+        z = np.load(path)
+        if str(z["dataset"]) != "cmu" or str(z["method"]) != METHOD:
+            continue
+        action, metric = str(z["action"]), f"MoF{z['ground_truth'].shape[1]}"
+        for method, zv in ((METHOD, False), ("zero-velocity", True)):
+            every, cut = (rescore(path, c, zv)[metric] for c in (None, columns))
+            rows.append({"action": action, "method": method, "metric": metric,
+                         "every column": every, f"first {columns}": cut, "change": cut - every,
+                         "paper SkelNet": paper_numbers.lookup(
+                             "table1a" if metric == "MoF25" else "table1b", "cmu", "SkelNet", action, metric)})
+    return pd.DataFrame(rows)
+
+
+def part_curves(runs: dict[str, RunConfig], root: str | Path, action: str, iteration: int,
+                device: str = "cpu") -> dict[str, dict[str, np.ndarray]]:
+    """Figure 2: per-part error curves on srnn8, one entry per labelled run."""
+    did = data_id(root)
+    out = {}
+    for label, run in runs.items():
+        data = run_eval_data(run, root, action)
+        predict = run_predictor(run, did, iteration, device)
+        ev = evaluate(data, action, "srnn8", run.t_out, predict)
+        out[label] = ev.part_curves(get_partition(run.dataset, "five"))
+    return out
+
+
+def mean_abs_delta(df: pd.DataFrame, method: str = METHOD) -> dict[str, float]:
+    """Per dataset: mean |ours - paper| over the actions that have both (no aggregates)."""
+    sel = df[(df["method"] == method) & ~df["action"].isin(["average", "std"]) & df["delta"].notna()]
+    return {d: round(float(g["delta"].abs().mean()), 3) for d, g in sel.groupby("dataset", sort=False)}
+
+
+def training_logs(runs: list[RunConfig], root: str | Path) -> dict[str, pd.DataFrame]:
+    did = data_id(root)
+    out = {}
+    for run in runs:
+        path = run_dir(run, did) / "log.csv"
+        if path.is_file():
+            out[f"{run.dataset}/{run.action} T={run.t_out}"] = pd.read_csv(path)
+    return out
+
+
+def variant_table() -> pd.DataFrame:
+    """Every named SkelNet configuration with its parameter count on both datasets."""
+    rows = []
+    for name, cfg in VARIANTS.items():
+        counts = {d: parameter_count(name, d) for d in ("h36m", "cmu")}
+        rows.append({"variant": name, "partition": cfg.partition, "branch_dims": cfg.branch_dims,
+                     "activation": cfg.activation, "dropout": cfg.dropout, "final_act": cfg.final_act,
+                     "residual": cfg.residual, "long_prior": cfg.long_prior,
+                     "params_h36m": counts["h36m"], "params_cmu": counts["cmu"]})
+    return pd.DataFrame(rows).set_index("variant")
+
+
+SELECTED = "SkelNet (test-set selection)"
+
+
+def test_selection_table(table: str, runs: list[RunConfig], root: str | Path,
+                         avail: dict[str, list[str]], snapshots: tuple[int, ...], metric: str,
+                         device: str = "cpu") -> pd.DataFrame:
+    """The official code's practice, for comparison only: per action, the snapshot with the
+    lowest srnn8 error. It selects on the test set, so it is never a headline number."""
+    rows = []
+    best: dict = {}
+    for it in snapshots:
+        for (run, action), ev in evaluate_runs(runs, root, avail, it, "srnn8", device).items():
+            value = ev.summary()[metric]
+            if (run.dataset, action) not in best or value < best[(run.dataset, action)][0]:
+                best[(run.dataset, action)] = (value, it, len(ev.windows))
+    for (dataset, action), (value, it, n) in best.items():
+        rows += summary_rows(dataset, "srnn8", SELECTED, action, {metric: value}, runs[0].t_out, n,
+                             (metric,), note=f"best of snapshots {list(snapshots)} on the TEST set: "
+                                             f"iteration {it} (optimistic, not a result)")
+    return attach_paper(with_aggregates(rows), table, {SELECTED: "SkelNet"},
+                        real_data=not is_synthetic(root))

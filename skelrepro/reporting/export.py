@@ -1,0 +1,47 @@
+"""Exported predictions: every scored window's raw exp-map prediction beside its ground
+truth, so anyone can re-score a table row without the models (``rescore``).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+import numpy as np
+
+from skelrepro.data.specs import get_spec
+from skelrepro.eval.metrics import euler_errors, summarize
+from skelrepro.reporting.names import METHOD, method_of
+
+
+def export_predictions(evals: dict, out_dir: str | Path, table: str,
+                       method: str | None = None) -> list[Path]:
+    """results/predictions/<table>/<dataset>_<action>.npz: raw exp-map predictions (float32)
+    with the ground truth, the observed frames and the window starts, for re-scoring.
+    ``evals``: {(run, action): Evaluation}; ``method`` names them all (default: method_of)."""
+    folder = Path(out_dir) / "predictions" / table
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for (run, action), ev in evals.items():
+        tag = "" if (method or method_of(run) == METHOD) else "_per_action"
+        method_name = method or method_of(run)
+        path = folder / f"{run.dataset}_{action}{tag}.npz"
+        np.savez_compressed(
+            path, prediction=ev.pred.astype(np.float32), ground_truth=ev.target.astype(np.float32),
+            observed=ev.observed.astype(np.float32), starts=ev.windows.starts,
+            sequences=np.array(["/".join(map(str, s)) for s in ev.windows.seqs]),
+            dataset=run.dataset, action=action, protocol=ev.windows.protocol, method=method_name)
+        paths.append(path)
+    return paths
+
+
+def rescore(path: str | Path, columns: int | None = None, hold_still: bool = False) -> dict[str, float]:
+    """Score an exported predictions file with the library's metric (float64).
+
+    ``columns``: count only the first that many columns (a diagnostic). ``hold_still``:
+    score the last observed frame held still instead of the file's prediction.
+    """
+    z = np.load(path)
+    spec = get_spec(str(z["dataset"]))
+    target, observed = z["ground_truth"].astype(np.float64), z["observed"].astype(np.float64)
+    pred = (np.repeat(observed[:, -1:], target.shape[1], axis=1) if hold_still
+            else z["prediction"].astype(np.float64))
+    dims = None if columns is None else np.arange(columns)
+    return summarize(euler_errors(pred, target, spec.euler, observed=observed, dims=dims))

@@ -1,0 +1,171 @@
+"""Training many runs at once: deterministic, resumable, shared between processes.
+
+SkelNet runs of one shape are stacked into groups (:mod:`skelrepro.training.stacked`);
+runs of every other family are one task each (:mod:`skelrepro.training.loop`). Groups are
+packed onto ``jobs`` worker processes, and each run is locked while it trains, so two
+``train`` processes can share one cache.
+"""
+from __future__ import annotations
+
+import os
+import threading
+import time
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import ExitStack
+from multiprocessing import get_context
+from pathlib import Path
+import torch
+
+from skelrepro.training.loop import train_run
+from skelrepro.training.checkpoints import resume_iteration, run_lock
+from skelrepro.models.skelnet import parameter_count
+from skelrepro.training.runs import RunConfig, cache_root, run_dir, snapshot_path
+from skelrepro.training.stacked import train_group
+
+
+def set_threads(n: int = 1) -> None:
+    """One torch thread by default: two collapse on a busy 2-core machine (TOOLING §5.3)."""
+    torch.set_num_threads(n)
+
+
+def plan_groups(runs: list[RunConfig], jobs: int,
+                starts: dict[RunConfig, int] | None = None) -> list[list[RunConfig]]:
+    """Stack runs of one shape that resume from the same iteration (``starts``, default 0);
+    split big groups while that shortens the schedule on ``jobs`` workers (longest group
+    first, each to the least loaded worker)."""
+    starts = starts or {}
+    by_shape: dict = {}
+    for r in runs:
+        key = (r.dataset, r.model, r.t_out, r.train, starts.get(r, 0))
+        by_shape.setdefault(key, []).append(r)
+    groups = [chunk for g in by_shape.values() for chunk in _chunks(g)]
+    groups = sorted(groups, key=_cost, reverse=True)
+    while jobs > 1 and len(groups[0]) > 1:
+        half = (len(groups[0]) + 1) // 2
+        split = sorted(groups[1:] + [groups[0][:half], groups[0][half:]], key=_cost, reverse=True)
+        if _makespan(split, jobs) >= _makespan(groups, jobs):
+            break
+        groups = split
+    return groups
+
+
+MAX_STACK_PARAMETERS = 6_000_000  # beyond this the stacked weights spill the cache: measured
+
+
+def _chunks(group: list[RunConfig]) -> list[list[RunConfig]]:
+    """Split a shape's runs into stacks of at most MAX_STACK_PARAMETERS, evenly."""
+    per_run = parameter_count(group[0].variant, group[0].dataset)
+    n = -(-len(group) * per_run // MAX_STACK_PARAMETERS)
+    size = -(-len(group) // n)
+    return [group[i:i + size] for i in range(0, len(group), size)]
+
+
+def _cost(group: list[RunConfig]) -> int:
+    """Work of a group: runs x rollout length x parameters (the matmuls dominate)."""
+    return len(group) * group[0].t_out * parameter_count(group[0].variant, group[0].dataset)
+
+
+def _makespan(groups: list[list[RunConfig]], jobs: int) -> int:
+    load = [0] * jobs
+    for g in groups:
+        load[load.index(min(load))] += _cost(g)
+    return max(load)
+
+
+def watch_parent(parent: int, every: float = 2.0) -> None:
+    """Pool initializer: end this worker when its parent dies. A spawned worker would
+    otherwise outlive a killed ``train`` and go on training, unseen (saves are atomic, so
+    stopping it at any point leaves no half-written file)."""
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(every)
+        os._exit(1)
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def _worker(args) -> bool:
+    """Train one planned group if this process gets the lock of each of its runs (runs
+    finished elsewhere meanwhile are dropped). False: a run was taken by another process,
+    or a stacked run moved since the plan; the caller plans again."""
+    set_threads(1)
+    runs, root, data_id, iterations, snapshots, cache, device, progress, starts = args
+    with ExitStack() as held:
+        if not all(held.enter_context(run_lock(r, data_id, cache)) for r in runs):
+            return False
+        runs = [r for r in runs if not snapshot_path(r, data_id, iterations, cache).exists()]
+        if not runs:
+            return True
+        if runs[0].family != "skelnet":
+            (run,) = runs
+            train_run(run, root, data_id, iterations, snapshots, cache, device,
+                             progress=progress)
+        elif any(resume_iteration(r, data_id, cache) != starts[r] for r in runs):
+            return False
+        else:
+            train_group(runs, root, data_id, iterations, snapshots, cache, device,
+                        progress=progress)
+    return True
+
+
+def train_runs(
+    runs: list[RunConfig],
+    root: str | Path,
+    data_id: str,
+    iterations: int,
+    snapshots: tuple[int, ...] = (),
+    cache: Path | None = None,
+    device: str = "cpu",
+    jobs: int = 1,
+    progress: bool = True,
+) -> None:
+    """Train every run that has no snapshot at ``iterations`` yet (others are reused).
+
+    ``jobs`` > 1 runs groups in that many processes with one torch thread each. Each run is
+    locked while it trains, from the moment its task starts: a second ``train`` sharing the
+    cache trains the runs this one has not reached, then waits for the rest and reuses what
+    they became.
+    """
+    cache = cache or cache_root()
+
+    def pending() -> list[RunConfig]:
+        return [r for r in runs if not snapshot_path(r, data_id, iterations, cache).exists()]
+
+    while todo := pending():
+        free = [r for r in todo if _unlocked(r, data_id, cache)]
+        if not free or not _train_free(free, root, data_id, iterations, snapshots, cache,
+                                        device, jobs, progress):
+            # another process holds what is left: wait for one of its runs, then look again
+            waiting = next((r for r in todo if r not in free), todo[0])
+            print(f"waiting for another process training {waiting.label()}", flush=True)
+            with run_lock(waiting, data_id, cache, wait=True):
+                pass
+
+
+def _unlocked(run: RunConfig, data_id: str, cache: Path) -> bool:
+    with run_lock(run, data_id, cache) as got:
+        return got
+
+
+def _train_free(todo: list[RunConfig], root, data_id: str, iterations: int,
+                snapshots: tuple[int, ...], cache: Path, device: str, jobs: int,
+                progress: bool) -> bool:
+    """Plan and train ``todo`` (runs no other process held a moment ago); each task locks
+    its runs as it starts. Returns whether any task trained."""
+    starts = {r: resume_iteration(r, data_id, cache) for r in todo}
+    past = [r for r in todo if starts[r] >= iterations  # (not just finished elsewhere)
+            and not snapshot_path(r, data_id, iterations, cache).exists()]
+    if past:
+        raise ValueError(f"{run_dir(past[0], data_id, cache)}: trained to {starts[past[0]]:,} "
+                         f"iterations without keeping a snapshot at {iterations:,} (and "
+                         f"{len(past) - 1} more runs); the plan must list it among the snapshots")
+    stacked = [r for r in todo if r.family == "skelnet"]
+    # generic-loop runs first: one big model each, the longest tasks
+    groups = [[r] for r in todo if r.family != "skelnet"]
+    groups += plan_groups(stacked, jobs, starts) if stacked else []
+    tasks = [(g, str(root), data_id, iterations, snapshots, cache, device, progress, starts)
+             for g in groups]
+    if jobs <= 1 or len(groups) == 1:
+        return any([_worker(t) for t in tasks])
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
+                             initializer=watch_parent, initargs=(os.getpid(),)) as pool:
+        return any(list(pool.map(_worker, tasks)))  # list: every task's error surfaces
