@@ -29,11 +29,11 @@ def main() -> None:
     parser.add_argument("--actions", nargs="*", default=["walking", "eating"])
     args = parser.parse_args()
     ctx = context(args.profile, args.data, jobs=1)
-    budget, seed = ctx.profile.budget(args.family), ctx.profile.seeds[0]
+    budget = ctx.profile.budget(args.family)
     if args.family == "crnn":
-        label, plan = "C-RNN", skeltnet_runs(ctx.avail, seed, ctx.profile)
+        label, plan = "C-RNN", skeltnet_runs(ctx.avail, ctx.profile)
     else:
-        label, plan = "RRNN", baseline_runs(ctx.avail, seed, ctx.profile)
+        label, plan = "RRNN", baseline_runs(ctx.avail, ctx.profile)
     fp32 = {a: plan[(label, "h36m", a, SHORT)] for a in args.actions}
     bf16 = {a: dataclasses.replace(r, variant=f"{r.variant}_bf16") for a, r in fp32.items()}
     train_runs(list(fp32.values()) + list(bf16.values()), ctx.root, ctx.data_id, budget,

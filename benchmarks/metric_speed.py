@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from skelrepro.experiments import headline as ex
+from skelrepro.experiments import evaldata as ex
 from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.eval.metrics import FLOAT32_EPS, euler_errors, expmap_to_rotmat
 from skelrepro.eval.protocol import SOURCE_LEN, test_windows, window_frames

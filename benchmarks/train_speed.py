@@ -45,7 +45,6 @@ from skelrepro.models.rrnn import VARIANTS as RRNN_VARIANTS
 from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
 from skelrepro.data.parts import get_partition
 from skelrepro.training.runs import TrainConfig
-from skelrepro.training.stacked import _autograd_step, _step
 from skelrepro.training.scheduler import set_threads
 
 
@@ -93,11 +92,12 @@ def skelnet_cases(t: int, b: int) -> dict:
     stacked = {k: StackedSkelNet(VARIANTS["skelnet"], "h36m", k,
                                  [torch.Generator().manual_seed(i) for i in range(k)]) for k in (1, 15)}
     auto = StackedSkelNet(VARIANTS["skelnet"], "h36m", 15, [torch.Generator().manual_seed(i) for i in range(15)])
+    sgd = auto.configure_optimizer(tc)
     return {
         "naive": (1, lambda: naive_iteration(naive, opt, torch.randn(b, 54), torch.randn(b, t, 54))),
-        "autograd": (15, lambda: _autograd_step(auto, torch.randn(15, b, 50, 54), torch.randn(15, b, t, 54), tc)),
-        "K=1": (1, lambda: _step(stacked[1], torch.randn(1, b, 50, 54), torch.randn(1, b, t, 54), tc)),
-        "K=15": (15, lambda: _step(stacked[15], torch.randn(15, b, 50, 54), torch.randn(15, b, t, 54), tc)),
+        "autograd": (15, lambda: auto.autograd_step(torch.randn(15, b, 50, 54), torch.randn(15, b, t, 54), sgd)),
+        "K=1": (1, lambda: stacked[1].sgd_step(torch.randn(1, b, 50, 54), torch.randn(1, b, t, 54), sgd)),
+        "K=15": (15, lambda: stacked[15].sgd_step(torch.randn(15, b, 50, 54), torch.randn(15, b, t, 54), sgd)),
     }
 
 
@@ -137,7 +137,7 @@ def css_cases(t: int, b: int) -> dict:
         if name == "denormals":  # the two updates without the flush
             cases[name] = (1, lambda m=model, o=opt: (m.d_step(*m._batch(draw), o, g), m.g_step(*m._batch(draw), o, g)))
         else:
-            cases[name] = (1, lambda m=model, o=opt: m.train_step(draw, o, g))
+            cases[name] = (1, lambda m=model, o=opt: m.train_step(draw, 25, o, g))
     return cases
 
 

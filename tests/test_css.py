@@ -14,7 +14,7 @@ from skelrepro.experiments import evaldata as ex
 from skelrepro.data.manifest import data_id
 from skelrepro.data.specs import get_spec
 from skelrepro.training.loop import train_run
-from skelrepro.models.css import CSS, PADDING, VARIANTS, parameter_count
+from skelrepro.models.css import CSS, PADDING, VARIANTS, part_counts
 from skelrepro.training.runs import POOLED, RunConfig, snapshot_path
 
 
@@ -37,7 +37,7 @@ def _model(variant="css", dataset="h36m", seed=0, **changes) -> CSS:
                  decoder=560_710, dead_logits=24_584)),
 ])
 def test_sizes_match_the_official_graph(dataset, expected):
-    assert parameter_count(_model(dataset=dataset)) == expected
+    assert part_counts(_model(dataset=dataset)) == expected
 
 
 def test_tf_same_padding_on_h36m_and_valid_on_cmu():

@@ -19,11 +19,18 @@ def test_environment_agrees_with_pip():
     assert pin[0] in pip and "-e .[test]" in pip
 
 
-def test_torch_range_admits_the_pin_and_no_cuda_only_release():
+def _version(text: str) -> tuple[int, ...]:
+    return tuple(int(p) for p in re.match(r"[\d.]+", text).group(0).rstrip(".").split("."))
+
+
+def test_torch_range_admits_the_pin_up_to_the_machines_cap():
     pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text())
     spec = next(d for d in pyproject["project"]["dependencies"] if d.startswith("torch"))
-    upper = re.search(r"<=([\d.]+)", spec).group(1)
-    assert tuple(map(int, upper.split("."))) <= (2, 14, 1)  # the machines' cap
+    lower = _version(re.search(r">=([\d.]+)", spec).group(1))
+    upper = _version(re.search(r"<=([\d.]+)", spec).group(1))
+    pin = next(l for l in (ROOT / "constraints-cpu.txt").read_text().splitlines() if l.startswith("torch=="))
+    assert lower <= _version(pin.removeprefix("torch==")) <= upper, (spec, pin)
+    assert upper <= (2, 14, 1)  # the newest torch the project's machines install
 
 
 def test_ci_runs_the_readme_commands():

@@ -1,13 +1,16 @@
 """The plan: which runs each table trains, at which budget, and which snapshots it keeps."""
 import dataclasses
+import hashlib
+import json
 
 import pytest
 
 from skelrepro.data.manifest import data_id
+from skelrepro.experiments.evaldata import available, cmu_per_action_actions
 from skelrepro.experiments.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION,
     CMU_GAP_REFERENCE, COMBINED, COMBINED_PER_ACTION, NOISE_LEVELS, TABLES, baseline_noise_runs,
     baseline_runs, cmu_gap_runs, jobs, noise_std, reading_iterations, skeltnet_runs)
-from skelrepro.experiments.profiles import PROFILES
+from skelrepro.experiments.profiles import PROFILES, get_profile
 from skelrepro.training.runs import RunConfig
 from skelrepro.training.stacked import train_group
 from skelrepro.training.scheduler import train_runs
@@ -56,7 +59,7 @@ def test_a_snapshot_that_was_not_kept_is_an_error(synthetic_root, tmp_path):
 
 
 def test_cmu_gap_runs_hold_validation_out_and_change_one_thing_each():
-    gap = cmu_gap_runs(AVAIL, 0, per_action=("running",))
+    gap = cmu_gap_runs(AVAIL, get_profile("smoke"), per_action=("running",))
     assert list(gap) == [*CMU_GAP, *CMU_GAP_PER_ACTION, COMBINED, COMBINED_PER_ACTION]
     runs = [r for rs in gap.values() for r in rs]
     assert all(r.holdout and r.dataset == "cmu" and r.t_out == 25 for r in runs)
@@ -71,7 +74,7 @@ def test_cmu_gap_runs_hold_validation_out_and_change_one_thing_each():
     assert together.variant == "no_final_act" and together.train.lr == 0.02 and together.train.l2 == 0.0001
     assert [(r.action, r.stats, r.variant, r.train) for r in gap[COMBINED_PER_ACTION]] == [
         ("running", "pooled", together.variant, together.train)]
-    assert cmu_gap_runs({"h36m": ["walking"]}, 0, ()) == {}
+    assert cmu_gap_runs({"h36m": ["walking"]}, get_profile("smoke"), ()) == {}
     (job,) = jobs(("cmu_gap",), AVAIL, PROFILES["cpu"], ("running",))
     assert set(job.runs) == set(runs) and job.iterations == PROFILES["cpu"].gap_iterations
 
@@ -108,11 +111,11 @@ def test_skeltnet_merges_snapshots_that_earlier_jobs_keep(name):
                 assert up.iteration in kept[up.run][1]
         for run in job.runs:
             kept[run] = (i, set(job.snapshots) | {job.iterations})
-    runs = skeltnet_runs(AVAIL, 0, profile)
+    runs = skeltnet_runs(AVAIL, profile)
     t = profile.skeltnet_horizons[0]
     full, without_t = runs[("Skel-TNet", "h36m", "walking", t)], runs[("w/o T", "h36m", "walking", t)]
     assert [u.run for u in full.upstream] == [runs[("spatial", "h36m", "walking", t)], runs[("C-RNN", "h36m", "walking", t)]]
-    assert [u.iteration for u in full.upstream] == [profile.budget("skelnet"), profile.crnn_iterations]
+    assert [u.iteration for u in full.upstream] == [profile.budget("skelnet"), profile.budget("crnn")]
     # Table 5's SkelNet row is Table 1(b)'s model at Table 1(b)'s budget, not an earlier
     # snapshot of it
     headline = RunConfig("h36m", "walking", t)
@@ -128,7 +131,7 @@ def test_skeltnet_merges_snapshots_that_earlier_jobs_keep(name):
 @pytest.mark.parametrize("name", PROFILES)
 def test_baselines_train_as_their_papers_did(name):
     profile = PROFILES[name]
-    runs = baseline_runs(AVAIL, 0, profile)
+    runs = baseline_runs(AVAIL, profile)
     rrnn = {k: r for k, r in runs.items() if k[0] == "RRNN"}
     # RRNN "Residual (SA)": one model per H3.6M action and horizon, SkelNet's H3.6M regime
     assert set(rrnn) == {("RRNN", "h36m", a, t) for a in AVAIL["h36m"] for t in profile.rrnn_horizons}
@@ -139,28 +142,28 @@ def test_baselines_train_as_their_papers_did(name):
     assert {r for r in css.values()} == {RunConfig(d, "all", 25, stats="pooled", family="css", variant="css")
                                         for d in AVAIL}
     planned = {j.runs[0].family: j for j in jobs(("baselines",), AVAIL, profile)}
-    assert {f: j.iterations for f, j in planned.items()} == {"rrnn": profile.rrnn_iterations,
-                                                             "css": profile.css_iterations}
+    assert {f: j.iterations for f, j in planned.items()} == {"rrnn": profile.budget("rrnn"),
+                                                             "css": profile.budget("css")}
     assert len(planned["css"].runs) == 2  # one run behind every CSS row of a dataset
 
 
 @pytest.mark.parametrize("name", PROFILES)
 def test_table4_baselines_train_with_the_noise_they_are_tested_with(name):
     profile = dataclasses.replace(PROFILES[name], noise_baselines=("RRNN", "CSS"))
-    runs = baseline_noise_runs(AVAIL, 0, profile)
+    runs = baseline_noise_runs(AVAIL, profile)
     levels = (0.0, *NOISE_LEVELS)
     assert {k for k in runs if k[0] == "RRNN"} == {("RRNN", "h36m", a, lv) for a in AVAIL["h36m"] for lv in levels}
     assert {k[:3] for k in runs if k[0] == "CSS"} == {("CSS", d, a) for d, acts in AVAIL.items() for a in acts}
     assert all(r.t_out == 25 and r.noise_std == noise_std(k[3], "std") for k, r in runs.items())
     # level 0 is the clean model: CSS's is the run behind its Table 1 rows
     clean_css = {r for k, r in runs.items() if k[0] == "CSS" and k[3] == 0.0}
-    assert clean_css == {r for k, r in baseline_runs(AVAIL, 0, profile).items() if k[0] == "CSS"}
+    assert clean_css == {r for k, r in baseline_runs(AVAIL, profile).items() if k[0] == "CSS"}
     planned = {j.runs[0].family: j for j in jobs(("table4_baselines",), AVAIL, profile)}
     assert len(planned["css"].runs) == len(AVAIL) * len(levels)
-    assert {f: j.iterations for f, j in planned.items()} == {"rrnn": profile.rrnn_iterations,
-                                                             "css": profile.css_iterations}
+    assert {f: j.iterations for f, j in planned.items()} == {"rrnn": profile.budget("rrnn"),
+                                                             "css": profile.budget("css")}
     css_only = dataclasses.replace(profile, noise_baselines=("CSS",))
-    assert {k[0] for k in baseline_noise_runs(AVAIL, 0, css_only)} == {"CSS"}
+    assert {k[0] for k in baseline_noise_runs(AVAIL, css_only)} == {"CSS"}
 
 
 @pytest.mark.parametrize("name", PROFILES)
@@ -171,3 +174,21 @@ def test_every_family_curve_holds_out_validation(name):
         curve = profile.curves[run.family]
         assert run.holdout and (job.iterations, job.snapshots) == (curve.iterations, curve.snapshots)
     assert not jobs(("rrnn_curve",), {"cmu": ["running"]}, profile)  # walking is not evaluable
+
+
+# The cpu plan on our copy of the data (manifest-3345be40c2967b32): every job's runs, budget
+# and snapshots, as their cache keys. Today's run cache holds these runs; a change that moves
+# a key orphans them (hours of training), so it must be deliberate: update the digest then.
+CPU_PLAN_DATA_ID = "manifest-3345be40c2967b32"
+CPU_PLAN_DIGEST = "051424e0aa1346ff5448d98dd69d77c45d6d6db22f3927a6208db30d0a6da561"
+
+
+@pytest.mark.realdata
+def test_the_cpu_plan_keeps_the_cache_keys_of_the_cached_runs(real_root):
+    did = data_id(real_root)
+    if did != CPU_PLAN_DATA_ID:
+        pytest.skip(f"the digest is of {CPU_PLAN_DATA_ID}; {real_root} is {did}")
+    avail = available(real_root)
+    plan = [[j.table, j.iterations, list(j.snapshots), [r.key(did) for r in j.runs]]
+            for j in jobs(TABLES, avail, get_profile("cpu"), cmu_per_action_actions(real_root, avail))]
+    assert hashlib.sha256(json.dumps(plan, sort_keys=True).encode()).hexdigest() == CPU_PLAN_DIGEST

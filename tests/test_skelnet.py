@@ -14,7 +14,7 @@ from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
 from skelrepro.experiments.plan import skelnet_runs
 from skelrepro.training.runs import RunConfig, TrainConfig, snapshot_path
 from skelrepro.models.skelnet_backprop import loss_and_grad
-from skelrepro.training.stacked import _autograd_step, _step, train_group
+from skelrepro.training.stacked import train_group
 from skelrepro.training.scheduler import plan_groups
 
 
@@ -64,10 +64,9 @@ def test_fast_step_equals_autograd_step():
     obs = torch.randn(2, 16, 50, 54, dtype=torch.float64)
     target = torch.randn(2, 16, 5, 54, dtype=torch.float64)
     dropout = a.draw_dropout(5, 16)
-    _autograd_step(a, obs, target, TrainConfig(), dropout)
-    from skelrepro.training.stacked import _clipped_sgd
+    a.autograd_step(obs, target, a.configure_optimizer(TrainConfig()), dropout)
     loss_and_grad(b, obs, target, TrainConfig().l2, dropout)
-    _clipped_sgd(b, TrainConfig())
+    b.configure_optimizer(TrainConfig()).step(b)
     for (name, p), q in zip(a.named_parameters(), b.parameters()):
         assert torch.allclose(p, q, rtol=0, atol=1e-14), name
 
@@ -91,7 +90,7 @@ def test_residual_and_branch_structure():
     model = make("skelnet")
     tc = TrainConfig(lr=0.5)
     for _ in range(3):
-        _step(model, torch.randn(1, 16, 50, 54), torch.randn(1, 16, 5, 54), tc)
+        model.sgd_step(torch.randn(1, 16, 50, 54), torch.randn(1, 16, 5, 54), model.configure_optimizer(tc))
     assert torch.all(model.w1[0][model.mask1 == 0] == 0)  # branches never see other parts' dims
 
 
@@ -99,7 +98,7 @@ def test_per_model_gradient_clip():
     model = make("skelnet", k=2)
     before = [p.detach().clone() for p in model.parameters()]
     target = torch.randn(2, 16, 5, 54) * torch.tensor([100.0, 0.01])[:, None, None, None]
-    _step(model, torch.zeros(2, 16, 50, 54), target, TrainConfig(lr=1.0, clip=5.0, l2=0.0))
+    model.sgd_step(torch.zeros(2, 16, 50, 54), target, model.configure_optimizer(TrainConfig(lr=1.0, clip=5.0, l2=0.0)))
     step = [float(sum(((p.detach() - b).reshape(2, -1)[k] ** 2).sum()
                       for p, b in zip(model.parameters(), before)) ** 0.5) for k in range(2)]
     assert step[0] == pytest.approx(5.0, rel=1e-4)  # the big gradient is clipped to norm 5
@@ -169,9 +168,9 @@ def test_sgd_step_learns_each_models_own_target():
     seed = torch.randn(2, 16, 50, 54) * 0.3
     velocity = torch.tensor([0.05, -0.05])[:, None, None, None, None]
     target = seed[:, :, -1:, :] + velocity[:, 0] * torch.arange(1, 6)[None, None, :, None]
-    first = _step(model, seed, target, TrainConfig())[1]
+    first = model.sgd_step(seed, target, model.configure_optimizer(TrainConfig()))[1]
     for _ in range(300):
-        last = _step(model, seed, target, TrainConfig())[1]
+        last = model.sgd_step(seed, target, model.configure_optimizer(TrainConfig()))[1]
     assert torch.all(last < 0.7 * first), (first, last)
 
 
@@ -213,16 +212,25 @@ def test_exported_predictions_rescore_to_the_table(synthetic_root, tmp_path, mon
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 
 
-@pytest.mark.parametrize("folder,table,metric", [
-    ("table1a", "table1a", "MoF25"), ("table1b", "table1b", "MoF10"),
-    ("table1a_skeltnet", "table1a_skeltnet", "MoF25"), ("table1b_skeltnet", "table1b_skeltnet", "MoF10"),
-    ("table1a_rrnn", "table1a_baselines", "MoF25"), ("table1b_rrnn", "table1b_baselines", "MoF10"),
-    ("table1a_css", "table1a_baselines", "MoF25"), ("table1b_css", "table1b_baselines", "MoF10"),
-])
+def _committed_prediction_folders() -> list[tuple[str, str, str]]:
+    """(folder, the table its files re-score to, metric) for every committed folder:
+    table1{a,b}[_family], the baselines' rows in table1{a,b}_baselines."""
+    out = []
+    for folder in sorted(p.name for p in (RESULTS / "predictions").glob("table1*") if p.is_dir()):
+        base, _, family = folder.partition("_")
+        table = base if not family else f"{base}_{'baselines' if family in ('rrnn', 'css') else family}"
+        out.append((folder, table, "MoF25" if base == "table1a" else "MoF10"))
+    return out
+
+
+def test_the_headline_predictions_are_committed():
+    folders = {f for f, _, _ in _committed_prediction_folders()}
+    assert {"table1a", "table1b"} <= folders, folders
+
+
+@pytest.mark.parametrize("folder,table,metric", _committed_prediction_folders())
 def test_committed_predictions_rescore_to_committed_tables(folder, table, metric):
     folder = RESULTS / "predictions" / folder
-    if not folder.is_dir():
-        pytest.skip(f"{folder} not generated yet (python -m skelrepro.reproduce --profile cpu ...)")
     df = pd.read_csv(RESULTS / "tables" / f"{table}.csv")
     ours = df[(df.protocol == "srnn8") & (df.metric == metric)]
     paths = sorted(folder.glob("*.npz"))
@@ -231,6 +239,7 @@ def test_committed_predictions_rescore_to_committed_tables(folder, table, metric
         z = np.load(path)
         row = ours[(ours.dataset == str(z["dataset"])) & (ours.action == str(z["action"]))
                    & (ours.method == str(z["method"]))]
+        assert len(row) == 1, path.name
         assert export.rescore(path)[metric] == pytest.approx(row["value"].iloc[0], abs=1e-5), path.name
 
 

@@ -27,6 +27,7 @@ from skelrepro.experiments.plan import (BASELINES, CURVE_RUNS, LONG, NOISE_LEVEL
                                         TABLE2_ACTIONS, baseline_noise_runs, baseline_runs,
                                         noise_std)
 from skelrepro.models import css, rrnn
+from skelrepro.models.registry import get_family
 from skelrepro.models.nearest import (GRID_K, GRID_MATCH, Choice, choose, library_ids,
                                       nearest_neighbour, validation_grid)
 from skelrepro.models.zero_velocity import zero_velocity
@@ -54,7 +55,7 @@ def parameter_table() -> pd.DataFrame:
                              parameters=rrnn.parameter_count(config, dim)))
         model = css.CSS(css.VARIANTS[BASELINES["CSS"][1]], dim, spec.actions, css.PADDING[dataset],
                         torch.Generator().manual_seed(0))
-        counts = css.parameter_count(model)
+        counts = css.part_counts(model)
         rows += [dict(method="CSS", dataset=dataset, part=part, parameters=counts[key])
                  for part, key in (("generator (used at test time)", "generator"),
                                    ("discriminator (training only)", "discriminator"))]
@@ -67,7 +68,7 @@ def parameter_table() -> pd.DataFrame:
 
 def budget_note(ctx: Context, method: str) -> str:
     family = BASELINES[method][0]
-    official = {"rrnn": rrnn.ITERATIONS, "css": css.ITERATIONS}[family]
+    official = get_family(family).official_iterations
     regime = ("one model per action" if method == "RRNN" else
               "one model on every action, pooled stats, 25 frames (short-term: its first 10)")
     return (f"{regime}; {ctx.profile.budget(family):,} iterations (official {official:,}), "
@@ -82,7 +83,7 @@ def protocols(ctx: Context) -> tuple[str, ...]:
 def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
     """(method, dataset, action, t_out) -> Evaluation on ``protocol`` of every baseline run,
     zero-velocity included (ZV), each model loaded once."""
-    runs = baseline_runs(ctx.avail, ctx.profile.seeds[0], ctx.profile)
+    runs = baseline_runs(ctx.avail, ctx.profile)
     predictors: dict = {}
     out = {}
     for (method, dataset, action, t_out), run in runs.items():
@@ -161,7 +162,7 @@ def curves(ctx: Context) -> pd.DataFrame:
 
 def export(ctx: Context, evals: dict, t_out: int) -> list:
     """The baselines' predictions (srnn8) as results/predictions/table1{a,b}_{rrnn,css}/."""
-    runs = baseline_runs(ctx.avail, ctx.profile.seeds[0], ctx.profile)
+    runs = baseline_runs(ctx.avail, ctx.profile)
     paths = []
     for method in OURS:
         pairs = {(runs[key], key[2]): ev for key, ev in evals.items()
@@ -188,8 +189,7 @@ def noise_evaluations(ctx: Context, protocol: str, choices: dict[str, Choice]) -
     Each model is loaded once (a CSS model serves all its actions)."""
     out: dict[tuple, dict] = {}
     loaded: tuple = (None, None)
-    for (method, dataset, action, level), run in baseline_noise_runs(
-            ctx.avail, ctx.profile.seeds[0], ctx.profile).items():
+    for (method, dataset, action, level), run in baseline_noise_runs(ctx.avail, ctx.profile).items():
         if loaded[0] != run:
             loaded = run, run_predictor(run, ctx.data_id, ctx.profile.budget(run.family), ctx.device)
         out.setdefault((OURS[method], level), {})[(dataset, action)] = evaluate(

@@ -42,7 +42,7 @@ def gap_evaluations(ctx: Context, iteration: int, protocol: str) -> dict[str, di
     """label -> {action: Evaluation} for every configuration at ``iteration``."""
     actions = gap_actions(ctx)
     out: dict[str, dict] = {}
-    for label, runs in cmu_gap_runs(ctx.avail, ctx.profile.seeds[0], actions).items():
+    for label, runs in cmu_gap_runs(ctx.avail, ctx.profile, actions).items():
         evals = evaluate_runs(runs, ctx.root, {"cmu": list(actions)}, iteration, protocol, ctx.device)
         out[label] = {action: ev for (_, action), ev in evals.items()}
     return out

@@ -10,7 +10,7 @@ import pandas as pd
 from skelrepro.data.manifest import data_id
 from skelrepro.data.synthetic import is_synthetic
 from skelrepro.eval.evaluation import evaluate
-from skelrepro.models.skelnet import VARIANTS, parameter_count
+from skelrepro.models.skelnet import FAMILY as SKELNET
 from skelrepro.data.parts import get_partition
 from skelrepro.reporting import paper as paper_numbers
 from skelrepro.training.runs import POOLED, RunConfig, run_dir
@@ -135,8 +135,8 @@ def training_logs(runs: list[RunConfig], root: str | Path) -> dict[str, pd.DataF
 def variant_table() -> pd.DataFrame:
     """Every named SkelNet configuration with its parameter count on both datasets."""
     rows = []
-    for name, cfg in VARIANTS.items():
-        counts = {d: parameter_count(name, d) for d in ("h36m", "cmu")}
+    for name, cfg in SKELNET.variants.items():
+        counts = {d: SKELNET.parameter_count(name, d) for d in ("h36m", "cmu")}
         rows.append({"variant": name, "partition": cfg.partition, "branch_dims": cfg.branch_dims,
                      "activation": cfg.activation, "dropout": cfg.dropout, "final_act": cfg.final_act,
                      "residual": cfg.residual, "long_prior": cfg.long_prior,

@@ -97,11 +97,6 @@ SKELTNET = {
     "official flattening": ("merging", "merging_official_flatten", ("spatial", "C-RNN")),
 }
 
-# Every job name jobs() knows, in the order the notebooks use them
-TABLES = ("skelnet", "table3", "table3_budget", "table4", "table4_variance", "cmu_gap",
-          "crnn_curve", "skeltnet", "rrnn_curve", "css_curve", "baselines", "table4_baselines")
-
-
 @dataclass(frozen=True)
 class Job:
     table: str
@@ -170,13 +165,14 @@ def robustness_runs(avail: dict[str, list[str]], seeds: tuple[int, ...],
     return [r for s in sigmas for r in study_runs(avail, seeds, noise_std=s)]
 
 
-def cmu_gap_runs(avail: dict[str, list[str]], seed: int,
+def cmu_gap_runs(avail: dict[str, list[str]], profile: Profile,
                  per_action: tuple[str, ...]) -> dict[str, list[RunConfig]]:
     """label -> the runs of each CMU_GAP / CMU_GAP_PER_ACTION configuration (long-term,
     validation held out): one pooled run, or one per action of ``per_action`` (the
     evaluable CMU actions with training files of their own)."""
     if not avail.get("cmu"):
         return {}
+    (seed,) = profile.study_seeds
     out = {label: [headline_run("cmu", POOLED, LONG, seed, holdout=True, **kw)]
            for label, kw in CMU_GAP.items()}
     for label, stats in CMU_GAP_PER_ACTION.items():
@@ -188,11 +184,12 @@ def cmu_gap_runs(avail: dict[str, list[str]], seed: int,
     return out
 
 
-def skeltnet_runs(avail: dict[str, list[str]], seed: int, profile: Profile) -> dict[tuple, RunConfig]:
+def skeltnet_runs(avail: dict[str, list[str]], profile: Profile) -> dict[tuple, RunConfig]:
     """(label, dataset, action, t_out) -> run, for every SKELTNET component on every
     evaluable H3.6M action (one model each, as the official drivers train) and on pooled
     CMU (SkelNet's CMU regime), at each of the profile's Skel-TNet horizons. A merging run's
     upstream are the spatial and C-RNN runs of its window, at their budgets."""
+    (seed,) = profile.study_seeds
     targets = [("h36m", a) for a in avail.get("h36m", [])]
     targets += [("cmu", POOLED)] if avail.get("cmu") else []
     out: dict[tuple, RunConfig] = {}
@@ -207,10 +204,11 @@ def skeltnet_runs(avail: dict[str, list[str]], seed: int, profile: Profile) -> d
     return out
 
 
-def baseline_runs(avail: dict[str, list[str]], seed: int, profile: Profile) -> dict[tuple, RunConfig]:
+def baseline_runs(avail: dict[str, list[str]], profile: Profile) -> dict[tuple, RunConfig]:
     """(method, dataset, action, t_out) -> run for BASELINES on every evaluable action: RRNN
     on H3.6M at the profile's RRNN horizons, CSS's one 25-frame model per dataset read at
     both horizons (one run behind two keys)."""
+    (seed,) = profile.study_seeds
     out: dict[tuple, RunConfig] = {}
     family, variant = BASELINES["RRNN"]
     for t_out in profile.rrnn_horizons:
@@ -227,12 +225,13 @@ def baseline_runs(avail: dict[str, list[str]], seed: int, profile: Profile) -> d
     return out
 
 
-def baseline_noise_runs(avail: dict[str, list[str]], seed: int, profile: Profile) -> dict[tuple, RunConfig]:
+def baseline_noise_runs(avail: dict[str, list[str]], profile: Profile) -> dict[tuple, RunConfig]:
     """(method, dataset, action, level) -> run for the baselines' rows of Table 4: each of
     ``profile.noise_baselines`` long-term, trained and tested with input noise of std =
     the table's value (the official code's reading, SkelNet's headline rows), at every
     NOISE_LEVELS value and 0 (the clean run; CSS's is the run of its Table 1 rows). RRNN on
     every evaluable H3.6M action (the paper has no CMU RRNN), CSS's one model per dataset."""
+    (seed,) = profile.study_seeds
     out: dict[tuple, RunConfig] = {}
     for level in (0.0,) + NOISE_LEVELS:
         sigma = noise_std(level, "std")
@@ -280,61 +279,98 @@ def headline_snapshots(profile: Profile) -> tuple[int, ...]:
     return tuple(sorted(s for s in set(profile.snapshots) | studies if 0 < s < profile.iterations))
 
 
+# ---------------------------------------------------------------- the jobs, as data
+# Each entry: a job name -> the training it plans (its runs, the budget its rows report and
+# the snapshots kept on the way), given the evaluable actions, the profile and the CMU
+# actions with training files of their own. One entry per name, in the notebooks' order.
+
+def _skelnet_job(avail, profile, cmu_per_action) -> list[Job]:
+    return [Job("skelnet", tuple(skelnet_runs(avail, profile.seeds, cmu_per_action)),
+                profile.iterations, headline_snapshots(profile))]
+
+
+def _study(table: str, runs: list[RunConfig], profile: Profile) -> list[Job]:
+    return [Job(table, tuple(runs), profile.study_iterations, profile.study_snapshots)]
+
+
+def _table3_budget_job(avail, profile, cmu_per_action) -> list[Job]:
+    """Table 3's BUDGET_CHECK rows trained on past the study budget (nothing to check
+    where the study is the full budget)."""
+    if not profile.budget_check:
+        return []
+    runs = [r for label in BUDGET_CHECK for r in study_runs(avail, profile.study_seeds, variant=TABLE3[label])]
+    *snaps, last = sorted(set(profile.budget_check))
+    keep = {*snaps, *profile.study_snapshots, profile.study_iterations}
+    return [Job("table3_budget", tuple(runs), last, tuple(sorted(keep)))]
+
+
+def _table4_variance_job(avail, profile, cmu_per_action) -> list[Job]:
+    """Table 4 with the paper's word "variance" taken literally (std = sqrt(value))."""
+    snaps = tuple(s for s in profile.study_snapshots if s < profile.second_reading_iterations)
+    runs = robustness_runs(avail, profile.study_seeds, ("variance",))
+    return [Job("table4_variance", tuple(runs), profile.second_reading_iterations, snaps)]
+
+
+def _cmu_gap_job(avail, profile, cmu_per_action) -> list[Job]:
+    runs = [r for rs in cmu_gap_runs(avail, profile, cmu_per_action).values() for r in rs]
+    return [Job("cmu_gap", tuple(runs), profile.gap_iterations, profile.gap_snapshots)] if runs else []
+
+
+def _curve_job(family: str):
+    def plan(avail, profile, cmu_per_action) -> list[Job]:
+        run = CURVE_RUNS[family]
+        if run.action == POOLED and avail.get(run.dataset) or run.action in avail.get(run.dataset, []):
+            curve = profile.curves[family]
+            return [Job(f"{family}_curve", (run,), curve.iterations, curve.snapshots)]
+        return []
+    return plan
+
+
+def _by_family(table: str, runs, profile: Profile, families: tuple[str, ...]) -> list[Job]:
+    """One job per family (in ``families``' order: the Merging networks read the others),
+    each at its family's budget; SkelNet's keep the headline snapshots below it."""
+    runs = list(dict.fromkeys(runs))
+    out = []
+    for family in families:
+        if mine := tuple(r for r in runs if r.family == family):
+            budget = profile.budget(family)
+            snaps = tuple(s for s in headline_snapshots(profile) if s < budget) if family == "skelnet" else ()
+            out.append(Job(table, mine, budget, snaps))
+    return out
+
+
+JOBS = {
+    "skelnet": _skelnet_job,
+    "table3": lambda avail, profile, _: _study("table3", ablation_runs(avail, profile.study_seeds), profile),
+    "table3_budget": _table3_budget_job,
+    "table4": lambda avail, profile, _: _study(
+        "table4", robustness_runs(avail, profile.study_seeds, ("std",)), profile),
+    "table4_variance": _table4_variance_job,
+    "cmu_gap": _cmu_gap_job,
+    "crnn_curve": _curve_job("crnn"),
+    "skeltnet": lambda avail, profile, _: _by_family(
+        "skeltnet", skeltnet_runs(avail, profile).values(), profile, ("skelnet", "crnn", "merging")),
+    "rrnn_curve": _curve_job("rrnn"),
+    "css_curve": _curve_job("css"),
+    "baselines": lambda avail, profile, _: _by_family(
+        "baselines", baseline_runs(avail, profile).values(), profile, ("rrnn", "css")),
+    "table4_baselines": lambda avail, profile, _: _by_family(
+        "table4_baselines", baseline_noise_runs(avail, profile).values(), profile, ("rrnn", "css")),
+}
+TABLES = tuple(JOBS)  # every job name, in the order the notebooks use them
+
+
 def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
          cmu_per_action: tuple[str, ...] = ()) -> list[Job]:
     """The training a set of tables needs under ``profile``, in the order given.
 
     ``table4`` is Table 4 with the noise value read as a standard deviation (the code's
     reading, the headline); ``table4_variance`` the same study with the paper's word
-    "variance" taken literally (std = sqrt(value)); ``table3_budget`` trains the
-    BUDGET_CHECK rows of Table 3 on past the study budget (the profile's ``budget_check``)."""
+    "variance" taken literally; ``table3_budget`` trains the BUDGET_CHECK rows of Table 3 on
+    past the study budget (the profile's ``budget_check``)."""
     if min(profile.study_iterations, profile.second_reading_iterations, profile.gap_iterations) <= 0:
         raise ValueError(f"profile {profile.name!r}: every study budget must be positive")
-    out = []
-    study = (profile.study_iterations, profile.study_snapshots)
-    seed = profile.seeds[:1]  # the studies train (and studies.py reads) one seed, the first
-    for table in tables:
-        if table == "skelnet":
-            out.append(Job(table, tuple(skelnet_runs(avail, profile.seeds, cmu_per_action)),
-                           profile.iterations, headline_snapshots(profile)))
-        elif table == "table3":
-            out.append(Job(table, tuple(ablation_runs(avail, seed)), *study))
-        elif table == "table3_budget":
-            if profile.budget_check:  # (nothing to check where the study is the full budget)
-                runs = [r for label in BUDGET_CHECK for r in study_runs(avail, seed, variant=TABLE3[label])]
-                *snaps, last = sorted(set(profile.budget_check))
-                keep = {*snaps, *profile.study_snapshots, profile.study_iterations}
-                out.append(Job(table, tuple(runs), last, tuple(sorted(keep))))
-        elif table == "table4":
-            out.append(Job(table, tuple(robustness_runs(avail, seed, ("std",))), *study))
-        elif table == "cmu_gap":
-            runs = [r for rs in cmu_gap_runs(avail, seed[0], cmu_per_action).values() for r in rs]
-            if runs:
-                out.append(Job(table, tuple(runs), profile.gap_iterations, profile.gap_snapshots))
-        elif table in ("crnn_curve", "rrnn_curve", "css_curve"):
-            family = table.removesuffix("_curve")
-            run = CURVE_RUNS[family]
-            if run.action == POOLED and avail.get(run.dataset) or run.action in avail.get(run.dataset, []):
-                curve = profile.curves[family]
-                out.append(Job(table, (run,), curve.iterations, curve.snapshots))
-        elif table in ("baselines", "table4_baselines"):
-            plan = baseline_runs if table == "baselines" else baseline_noise_runs
-            runs = dict.fromkeys(plan(avail, seed[0], profile).values())
-            for family in ("rrnn", "css"):
-                if mine := tuple(r for r in runs if r.family == family):
-                    out.append(Job(table, mine, profile.budget(family)))
-        elif table == "skeltnet":
-            runs = skeltnet_runs(avail, seed[0], profile)
-            for family in ("skelnet", "crnn", "merging"):  # the Merging networks read the others
-                mine = tuple(r for r in runs.values() if r.family == family)
-                if mine:
-                    budget = profile.budget(family)
-                    snaps = tuple(s for s in headline_snapshots(profile) if s < budget) if family == "skelnet" else ()
-                    out.append(Job(table, mine, budget, snaps))
-        elif table == "table4_variance":
-            snaps = tuple(s for s in profile.study_snapshots if s < profile.second_reading_iterations)
-            out.append(Job(table, tuple(robustness_runs(avail, seed, ("variance",))),
-                           profile.second_reading_iterations, snaps))
-        else:
-            raise ValueError(f"unknown table {table!r}; known: {', '.join(TABLES)}")
-    return out
+    unknown = [t for t in tables if t not in JOBS]
+    if unknown:
+        raise ValueError(f"unknown table {unknown[0]!r}; known: {', '.join(TABLES)}")
+    return [job for table in tables for job in JOBS[table](avail, profile, cmu_per_action)]

@@ -10,8 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from skelrepro.models import crnn, css, merging, rrnn
-from skelrepro.training.runs import PAPER_ITERATIONS
+from skelrepro.models.registry import get_family
 
 
 @dataclass(frozen=True)
@@ -26,7 +25,9 @@ class Curve:
 class Profile:
     name: str
     synthetic: bool  # use the generated dataset instead of a user's folder
-    iterations: int  # SkelNet iterations reported (a snapshot of the run)
+    # family -> the iterations its runs are read at (a snapshot of the run); a family not
+    # listed is read at its official budget. SkelNet's is the headline tables' budget.
+    budgets: dict[str, int]
     seeds: tuple[int, ...]
     protocols: tuple[str, ...]  # test protocols reported
     snapshots: tuple[int, ...] = ()  # extra snapshots kept while training
@@ -43,15 +44,10 @@ class Profile:
     # the convergence curves the reduced budgets are chosen from, per family (plan.CURVE_RUNS:
     # the C-RNN of notebook 04, RRNN and CSS of notebook 08)
     curves: dict[str, Curve] = field(default_factory=dict)
-    # notebook 04 (Skel-TNet): each C-RNN's budget, the Merging network's and the horizons
-    # (its SkelNets, plain and spatial, are read at the headline budget ``iterations``)
-    crnn_iterations: int = crnn.ITERATIONS
-    merging_iterations: int = merging.ITERATIONS
+    # notebook 04 (Skel-TNet): its horizons (its SkelNets, plain and spatial, are read at
+    # the headline budget); notebook 08: RRNN's (CSS predicts 25 frames, its short-term
+    # errors are the first 10 of them)
     skeltnet_horizons: tuple[int, ...] = (10, 25)
-    # notebook 08: the trained baselines' budgets and RRNN's horizons (CSS predicts 25
-    # frames, its short-term errors are the first 10 of them)
-    rrnn_iterations: int = rrnn.ITERATIONS
-    css_iterations: int = css.ITERATIONS
     rrnn_horizons: tuple[int, ...] = (10, 25)
     baseline_protocols: tuple[str, ...] = ()  # the protocols notebook 08 reports (): ``protocols``
     # the trained baselines whose Table 4 rows notebook 09 trains (plan.baseline_noise_runs),
@@ -61,11 +57,19 @@ class Profile:
     # nearest.GRID_K x GRID_MATCH); its choice is a search, so a budget
     nearest_grid: tuple[tuple[int, ...], tuple[int, ...]] | None = None
 
+    @property
+    def iterations(self) -> int:
+        """The headline SkelNet budget (Tables 1a, 1b, 2)."""
+        return self.budget("skelnet")
+
     def budget(self, family: str) -> int:
-        """The iterations notebooks 04 and 08 read a run of ``family`` at."""
-        return {"skelnet": self.iterations,
-                "crnn": self.crnn_iterations, "merging": self.merging_iterations,
-                "rrnn": self.rrnn_iterations, "css": self.css_iterations}[family]
+        """The iterations a run of ``family`` is read at under this profile."""
+        return self.budgets.get(family, get_family(family).official_iterations)
+
+    @property
+    def study_seeds(self) -> tuple[int, ...]:
+        """The seeds every table but the headline ones trains: the first."""
+        return self.seeds[:1]
 
 
 # The CMU gap (notebook 07, 22 runs on our copy: 7 pooled, 3 x 5 per action). The paper
@@ -90,7 +94,7 @@ CPU_GAP_ITERATIONS = 10_000
 # core-hours on the 2-core AMX machine (the spatial SkelNets, 1.6M parameters each, stack four
 # at a time at ~0.15 s an iteration per stack; the eleven plain ones, 0.37M, stack together at
 # ~0.12 s), and the 36 Merging networks that read them ~1 core-hour.
-CRNN_CURVE = Curve(crnn.ITERATIONS, (250, 500, 1_000, 2_000, 3_000, 4_000, 5_000, 7_500,
+CRNN_CURVE = Curve(get_family("crnn").official_iterations, (250, 500, 1_000, 2_000, 3_000, 4_000, 5_000, 7_500,
                                       10_000, 12_500))
 # The baselines (notebook 08). RRNN: ~0.8 s an iteration on one core (49 + T steps of a
 # GRU-1024, bound by reading its weights), 100,000 officially: ~22 h a run. CSS: ~2.5-3.5 s
@@ -108,8 +112,8 @@ CPU_CURVES = {"crnn": CRNN_CURVE,
               "rrnn": Curve(5_000, (250, 500, 1_000, 2_000, 3_000, 4_000)),
               "css": Curve(2_000, (250, 500, 1_000, 1_500))}
 PAPER_CURVES = {"crnn": CRNN_CURVE,
-                "rrnn": Curve(rrnn.ITERATIONS, (1_000, 5_000, 10_000, 25_000, 50_000, 75_000)),
-                "css": Curve(css.ITERATIONS, (1_000, 2_000, 5_000, 10_000, 15_000))}
+                "rrnn": Curve(get_family("rrnn").official_iterations, (1_000, 5_000, 10_000, 25_000, 50_000, 75_000)),
+                "css": Curve(get_family("css").official_iterations, (1_000, 2_000, 5_000, 10_000, 15_000))}
 # Table 4's baseline rows (job table4_baselines) train each baseline again at every noise
 # level at the same budgets, long-term: 44 RRNN runs (11 actions x 4 levels, the clean
 # long-term one included) and 6 CSS runs (its clean ones are Table 1's). Measured on a 2-core
@@ -121,13 +125,15 @@ PAPER_CURVES = {"crnn": CRNN_CURVE,
 CPU_RRNN_ITERATIONS = CPU_CSS_ITERATIONS = 1_000
 CPU_CRNN_ITERATIONS = 2_000
 
+PAPER_ITERATIONS = get_family("skelnet").official_iterations
+
 PROFILES = {
-    "smoke": Profile("smoke", True, 60, (0,), ("srnn8", "win256"),
+    "smoke": Profile("smoke", True, {"skelnet": 60, "crnn": 10, "merging": 5, "rrnn": 3, "css": 2},
+                     (0,), ("srnn8", "win256"),
                      study_iterations=20, study_snapshots=(10,), second_reading_iterations=10,
                      budget_check=(40,), gap_iterations=20, gap_snapshots=(10,),
                      curves={"crnn": Curve(10, (5,)), "rrnn": Curve(2), "css": Curve(2)},
-                     crnn_iterations=10, merging_iterations=5, skeltnet_horizons=(10,),
-                     rrnn_iterations=3, css_iterations=2, rrnn_horizons=(10,),
+                     skeltnet_horizons=(10,), rrnn_horizons=(10,),
                      # CSS on 256 windows of every synthetic action: ~1.5 min of CI
                      baseline_protocols=("srnn8",), nearest_grid=((1, 5), (1, 10)),
                      # Table 4's CSS rows would be 6 more CSS runs (~1 min of CI); its
@@ -141,17 +147,17 @@ PROFILES = {
     # it does; on CMU it shrinks). The full model is far from converged at 4k:
     # the previous trainer's snapshots put the H3.6M long-term average at 1.197 / 1.181 /
     # 1.187 after 5k / 10k / 15k (srnn8).
-    "cpu": Profile("cpu", False, 15_000, (0,), ("srnn8", "win256"),
+    "cpu": Profile("cpu", False, {"skelnet": 15_000, "crnn": CPU_CRNN_ITERATIONS,
+                                  "rrnn": CPU_RRNN_ITERATIONS, "css": CPU_CSS_ITERATIONS},
+                   (0,), ("srnn8", "win256"),
                    snapshots=(1_000, 2_000, 3_000, 4_000, 5_000, 10_000, 15_000),
                    study_iterations=2_000, study_snapshots=(1_000,),
                    second_reading_iterations=2_000, budget_check=(3_000, 4_000),
                    gap_iterations=CPU_GAP_ITERATIONS,
                    gap_snapshots=tuple(s for s in GAP_SNAPSHOTS if s < CPU_GAP_ITERATIONS),
-                   curves=CPU_CURVES, crnn_iterations=CPU_CRNN_ITERATIONS,
-                   skeltnet_horizons=(10,), rrnn_iterations=CPU_RRNN_ITERATIONS,
-                   css_iterations=CPU_CSS_ITERATIONS, rrnn_horizons=(10,),
+                   curves=CPU_CURVES, skeltnet_horizons=(10,), rrnn_horizons=(10,),
                    noise_baselines=("CSS",)),
-    "paper": Profile("paper", False, PAPER_ITERATIONS, (0,), ("srnn8", "win256"),
+    "paper": Profile("paper", False, {}, (0,), ("srnn8", "win256"),
                      snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
                      study_iterations=PAPER_ITERATIONS,
                      study_snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-import torch
 
 from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.experiments.context import Context
@@ -21,8 +20,10 @@ from skelrepro.reporting.names import METHOD
 from skelrepro.eval.metrics import SHORT_METRICS, LONG_METRICS, TABLE2_METRICS
 from skelrepro.reporting.export import export_predictions
 from skelrepro.experiments.evaldata import run_actions, run_eval_data, run_predictor, split_curve
+from skelrepro.models.registry import get_family
+from skelrepro.training.checkpoints import load_snapshot_state
 from skelrepro.experiments.plan import CRNN_CURVE_RUN, SHORT, TABLE2_ACTIONS, skeltnet_runs
-from skelrepro.training.runs import POOLED, RunConfig, run_dir, snapshot_path
+from skelrepro.training.runs import POOLED, RunConfig, run_dir
 from skelrepro.experiments.studies import paired_difference
 from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
 
@@ -47,7 +48,8 @@ def budget(ctx: Context, run: RunConfig) -> int:
 def budget_note(ctx: Context) -> str:
     p = ctx.profile
     return (f"one model per action (CMU: one on all actions, pooled stats); C-RNN "
-            f"{p.crnn_iterations:,} iterations (official 15,000), Merging {p.merging_iterations:,}, "
+            f"{p.budget('crnn'):,} iterations (official {get_family('crnn').official_iterations:,}), "
+            f"Merging {p.budget('merging'):,}, "
             f"SkelNet {p.budget('skelnet'):,}; {p.name} profile; last model (no test-set selection)")
 
 
@@ -61,7 +63,7 @@ def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
     """(label, dataset, action, t_out) -> Evaluation of every component on ``protocol``,
     the average "w/o M" and zero-velocity included, each once (a pooled CMU model is scored
     on every CMU action)."""
-    runs = skeltnet_runs(ctx.avail, ctx.profile.seeds[0], ctx.profile)
+    runs = skeltnet_runs(ctx.avail, ctx.profile)
     out, predictors = {}, {}
     for (label, dataset, action, t_out), run in runs.items():
         predictors[(label, dataset, action, t_out)] = run_predictor(run, ctx.data_id, budget(ctx, run), ctx.device)
@@ -153,9 +155,9 @@ def horizon_curves(evals: dict, labels: tuple[str, ...], t_out: int = SHORT) -> 
 def merge_weights(ctx: Context) -> pd.DataFrame:
     """The learned (w_s, w_t) of every Skel-TNet Merging network."""
     rows = []
-    for (label, dataset, action, t_out), run in skeltnet_runs(ctx.avail, ctx.profile.seeds[0], ctx.profile).items():
+    for (label, dataset, action, t_out), run in skeltnet_runs(ctx.avail, ctx.profile).items():
         if label == "Skel-TNet":
-            state = torch.load(snapshot_path(run, ctx.data_id, budget(ctx, run)), map_location="cpu")["state"]
+            state = load_snapshot_state(run, ctx.data_id, budget(ctx, run), map_location="cpu")
             w_s, w_t = state["weights"].tolist()
             rows.append(dict(dataset=dataset, action=action, t_out=t_out, w_s=w_s, w_t=w_t))
     return pd.DataFrame(rows)
@@ -164,7 +166,7 @@ def merge_weights(ctx: Context) -> pd.DataFrame:
 def loss_terms(ctx: Context) -> pd.DataFrame:
     """The C-RNNs' two loss terms over training (unweighted MSE, normalized space), averaged
     over the H3.6M short-term runs, and the validation curve run's."""
-    runs = [r for (label, d, a, t), r in skeltnet_runs(ctx.avail, ctx.profile.seeds[0], ctx.profile).items()
+    runs = [r for (label, d, a, t), r in skeltnet_runs(ctx.avail, ctx.profile).items()
             if label == "C-RNN" and d == "h36m" and t == SHORT]
     logs = []
     for run in runs:
@@ -205,7 +207,7 @@ def claim(evals: dict[str, dict], dataset: str = "h36m", n_boot: int = 2000) -> 
 
 def export(ctx: Context, evals: dict, t_out: int) -> list:
     """The Skel-TNet rows' predictions (srnn8) as results/predictions/table1{a,b}_skeltnet/."""
-    runs = skeltnet_runs(ctx.avail, ctx.profile.seeds[0], ctx.profile)
+    runs = skeltnet_runs(ctx.avail, ctx.profile)
     pairs = {(runs[(label, d, a if d == "h36m" else POOLED, t)], a): ev
              for (label, d, a, t), ev in evals.items() if label == "Skel-TNet" and t == t_out}
     table = "table1b_skeltnet" if t_out == SHORT else "table1a_skeltnet"

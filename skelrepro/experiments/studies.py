@@ -19,7 +19,7 @@ from skelrepro.experiments.context import Context
 from skelrepro.eval.evaluation import evaluate
 from skelrepro.experiments.evaldata import eval_data, evaluate_runs
 from skelrepro.experiments.headline import regime_note
-from skelrepro.models.skelnet import parameter_count
+from skelrepro.models.skelnet import FAMILY as SKELNET
 from skelrepro.data.parts import get_partition
 from skelrepro.experiments.plan import (BUDGET_CHECK, LONG, NOISE_LEVELS, NOISE_READINGS, TABLE3,
     TABLE3_EXTRA, noise_std, reading_iterations, study_runs)
@@ -46,7 +46,7 @@ def ablation_evaluations(ctx: Context, iteration: int, protocol: str,
     out = {}
     rows = {**TABLE3, **TABLE3_EXTRA}
     for label, variant in ((k, rows[k]) for k in (labels or rows)):
-        evals = evaluate_runs(study_runs(ctx.avail, ctx.profile.seeds[:1], variant=variant),
+        evals = evaluate_runs(study_runs(ctx.avail, ctx.profile.study_seeds, variant=variant),
                               ctx.root, ctx.avail, iteration, protocol, ctx.device)
         out[label] = {(run.dataset, action): ev for (run, action), ev in evals.items()}
     if labels is None:
@@ -63,7 +63,7 @@ def ablation_table(ctx: Context, evaluations: dict[str, dict[str, dict]], iterat
         for label, evals in by_label.items():
             variant = {**TABLE3, **TABLE3_EXTRA}.get(label)
             for (dataset, action), ev in evals.items():
-                note = (f"variant {variant}, {parameter_count(variant, dataset):,} parameters; "
+                note = (f"variant {variant}, {SKELNET.parameter_count(variant, dataset):,} parameters; "
                         f"{regime_note(dataset == 'cmu')}; {budget_note(ctx, iteration)}"
                         if variant else "repeats the last observed frame; no training")
                 rows += summary_rows(dataset, protocol, label, action, {METRIC: ev.summary()[METRIC]},
@@ -75,7 +75,7 @@ def ablation_table(ctx: Context, evaluations: dict[str, dict[str, dict]], iterat
 def parameter_table(datasets: tuple[str, ...]) -> pd.DataFrame:
     """Parameters of every Table 3 row, per dataset (masked-out layer-1 entries excluded)."""
     return pd.DataFrame([{"row": label, "variant": variant,
-                          **{d: parameter_count(variant, d) for d in datasets}}
+                          **{d: SKELNET.parameter_count(variant, d) for d in datasets}}
                          for label, variant in {**TABLE3, **TABLE3_EXTRA}.items()]).set_index("row")
 
 
@@ -198,7 +198,7 @@ def robustness_evaluations(ctx: Context, protocol: str,
         iteration = reading_iterations(ctx.profile, reading)
         for level in (0.0,) + NOISE_LEVELS:
             sigma = noise_std(level, reading)
-            evals = evaluate_runs(study_runs(ctx.avail, ctx.profile.seeds[:1], noise_std=sigma),
+            evals = evaluate_runs(study_runs(ctx.avail, ctx.profile.study_seeds, noise_std=sigma),
                                   ctx.root, ctx.avail, iteration, protocol, ctx.device)
             out[(reading, method_name(reading), level)] = {(r.dataset, a): ev for (r, a), ev in evals.items()}
             out[(reading, zv_name(reading), level)] = {
@@ -342,5 +342,5 @@ def budget_summary(conv: pd.DataFrame) -> str:
 def parameter_note(datasets: tuple[str, ...]) -> str:
     """Table 4's parameter column: SkelNet's computed count beside the paper's."""
     from skelrepro.reporting.paper import T4_PARAMETERS
-    counts = ", ".join(f"{d} {parameter_count('skelnet', d):,}" for d in datasets)
+    counts = ", ".join(f"{d} {SKELNET.parameter_count('skelnet', d):,}" for d in datasets)
     return f"Parameters (Table 4's last column): SkelNet {counts} (paper: {T4_PARAMETERS['SkelNet']})."

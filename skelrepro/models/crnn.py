@@ -26,10 +26,9 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from skelrepro.models.family import Family, Forecaster, dims
+from skelrepro.models.family import LRELU_SLOPE, Family, Forecaster, dims
 from skelrepro.models.gru_rollout import GRURollout, Layer, glorot, tf_gru_cell
 
-LRELU_SLOPE = 0.2
 ITERATIONS = 15_000  # the official driver's budget (per action)
 # the decoder after the GRU: projection (linear), FC 512 (LReLU, dropout), FC to the pose
 DECODER = (Layer(), Layer(lrelu=LRELU_SLOPE, dropout=True), Layer())
@@ -176,3 +175,7 @@ class CRNN(Forecaster):
 def parameter_count(config: CRNNConfig, dim: int) -> int:
     H, P, F_ = config.hidden, config.projection, config.fc
     return ((dim + H) * 3 * H + 3 * H) + (H * P + P) + (P * F_ + F_) + (F_ * dim + dim)
+
+
+FAMILY = Family("crnn", "C-RNN", VARIANTS, official_iterations=ITERATIONS,
+                build=lambda config, dataset, t_out, generator, upstream: CRNN(config, dims(dataset), generator))

@@ -29,6 +29,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from skelrepro.data.specs import get_spec
 from skelrepro.models.family import Family, Forecaster, dims
 
 ITERATIONS = 20_000  # the official default (its released checkpoint is 24,000, chosen on the test set)
@@ -241,7 +242,7 @@ class CSS(Forecaster):
         return opt, torch.optim.lr_scheduler.StepLR(opt, c.decay_every, c.decay)
 
 
-def parameter_count(model: CSS) -> dict[str, int]:
+def part_counts(model: CSS) -> dict[str, int]:
     """Parameters per part (the tests hold them to the counts of the official graph)."""
     def count(ps):
         return sum(p.numel() for p in ps)
@@ -250,3 +251,10 @@ def parameter_count(model: CSS) -> dict[str, int]:
             "lte": count(model.lte.parameters()), "ste": count(model.ste.parameters()),
             "decoder": count([*model.dec_1.parameters(), *model.dec_2.parameters()]),
             "dead_logits": (len(model.actions)) * (model.lte.fc.in_features + 1)}
+
+
+def _build(config: CSSConfig, dataset: str, t_out: int, generator, upstream) -> CSS:
+    return CSS(config, dims(dataset), get_spec(dataset).actions, PADDING[dataset], generator)
+
+
+FAMILY = Family("css", "CSS", VARIANTS, build=_build, official_iterations=ITERATIONS)

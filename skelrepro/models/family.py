@@ -29,6 +29,8 @@ from torch import nn
 
 from skelrepro.data.specs import get_spec
 
+LRELU_SLOPE = 0.2  # TF's leaky ReLU slope, as every official model uses it
+
 
 class Forecaster(nn.Module):
     """Base of the generically trained models: the loop calls ``train_step``."""
@@ -78,9 +80,15 @@ class Family:
                              f"{', '.join(self.variants)}") from None
 
     def parameter_count(self, variant: str, dataset: str, t_out: int = 10) -> int:
-        """Trainable parameters of one model of ``variant`` on ``dataset``."""
-        model = self.build(self.config(variant), dataset, t_out, torch.Generator().manual_seed(0), ())
-        return model.n_parameters()
+        """Trainable parameters of one model of ``variant`` on ``dataset`` (built once)."""
+        key = (self.name, variant, dataset, t_out)
+        if key not in _COUNTS:
+            model = self.build(self.config(variant), dataset, t_out, torch.Generator().manual_seed(0), ())
+            _COUNTS[key] = model.n_parameters()
+        return _COUNTS[key]
+
+
+_COUNTS: dict[tuple, int] = {}
 
 
 def dims(dataset: str) -> int:

@@ -31,9 +31,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from skelrepro.models.family import Family, Forecaster, dims
+from skelrepro.models.family import LRELU_SLOPE, Family, Forecaster, dims
 
-LRELU_SLOPE = 0.2
 ITERATIONS = 1_500  # the official README's command (its flag's default is 50,000)
 
 
@@ -126,3 +125,8 @@ class Merging(Forecaster):
 def parameter_count(config: MergingConfig, t_out: int, dim: int) -> int:
     sizes = (t_out * dim, *config.widths, t_out * dim)
     return len(config.inputs) + sum(a * b + b for a, b in zip(sizes[:-1], sizes[1:]))
+
+
+FAMILY = Family("merging", "Merging network", VARIANTS, official_iterations=ITERATIONS,
+                build=lambda config, dataset, t_out, generator, upstream: Merging(
+                    config, t_out, dims(dataset), generator, upstream))

@@ -110,3 +110,7 @@ class RRNN(Forecaster):
 def parameter_count(config: RRNNConfig, dim: int) -> int:
     D, H = dim + config.one_hot, config.hidden
     return (D + H) * 3 * H + 3 * H + H * D + D
+
+
+FAMILY = Family("rrnn", "RRNN", VARIANTS, official_iterations=ITERATIONS,
+                build=lambda config, dataset, t_out, generator, upstream: RRNN(config, dims(dataset), generator))

@@ -19,7 +19,6 @@ masks it; in the autograd path a hook does), so the forward needs no mask multip
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 import torch
@@ -27,9 +26,11 @@ import torch.nn.functional as F
 from torch import nn
 
 from skelrepro.data.parts import Partition, get_partition
+from skelrepro.models.family import LRELU_SLOPE, Family
+from skelrepro.models.skelnet_backprop import loss_and_grad
 
+ITERATIONS = 30_000  # the official code's budget (per model)
 INIT_SCALE = 0.04  # every weight and bias ~ U(-0.04, 0.04), as the official code
-LRELU_SLOPE = 0.2
 
 
 @dataclass(frozen=True)
@@ -239,6 +240,44 @@ class StackedSkelNet(nn.Module):
             for name, p in self.named_parameters():
                 _per_model(p, self.k)[index] = state[name].reshape(-1).to(p.device, p.dtype)
 
+    def predict(self, observed: torch.Tensor, t_out: int) -> torch.Tensor:
+        """A stack of one as a forecaster: (B, S, D) -> (B, t_out, D)."""
+        if self.k != 1:
+            raise ValueError(f"predict reads one model; this stack holds {self.k}")
+        return self.rollout(observed[None], t_out)[0]
+
+    def configure_optimizer(self, train) -> "ClippedSGD":
+        """SkelNet's optimisation is the run's (``RunConfig.train``: lr, clip, l2)."""
+        return ClippedSGD(train.lr, train.clip, train.l2)
+
+    def train_step(self, draw, t_out: int, optimizer: "ClippedSGD",
+                   generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """One iteration of every stacked model on its own batch (``draw()`` -> (K, B, S +
+        t_out, D) windows); per-model (loss, mse). Dropout comes from each model's own
+        stream (``generator`` is unused)."""
+        windows = draw()
+        observed, target = windows[:, :, :-t_out].contiguous(), windows[:, :, -t_out:].contiguous()
+        return self.sgd_step(observed, target, optimizer)
+
+    def sgd_step(self, observed: torch.Tensor, target: torch.Tensor,
+                 optimizer: "ClippedSGD") -> tuple[torch.Tensor, torch.Tensor]:
+        """The step on given batches, with the hand-written gradients (skelnet_backprop)."""
+        dropout = self.draw_dropout(target.shape[2], target.shape[1])
+        loss, mse = loss_and_grad(self, observed, target, optimizer.l2, dropout)
+        optimizer.step(self)
+        return loss, mse
+
+    def autograd_step(self, observed: torch.Tensor, target: torch.Tensor, optimizer: "ClippedSGD",
+                      dropout: dict[str, torch.Tensor] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """The same step through autograd: the reference the hand-written one is tested against."""
+        self.zero_grad(set_to_none=True)
+        pred = self.rollout(observed, target.shape[2], dropout)
+        mse = (pred - target).pow(2).mean(dim=(1, 2, 3))
+        loss = mse + optimizer.l2 * 0.5 * self.per_model_sq_norm()
+        loss.sum().backward()
+        optimizer.step(self)
+        return loss.detach(), mse.detach()
+
     def select(self, index: int) -> "StackedSkelNet":
         """A K = 1 copy holding model ``index``."""
         one = StackedSkelNet(self.config, self.dataset, 1, [torch.Generator().manual_seed(0)])
@@ -247,14 +286,34 @@ class StackedSkelNet(nn.Module):
         return one.to(self.w1.device)
 
 
+@dataclass(frozen=True)
+class ClippedSGD:
+    """SkelNet's optimizer as the official code runs it: plain SGD at a constant rate, each
+    stacked model's gradient clipped to global norm ``clip`` on its own; ``l2`` weighs the
+    explicit ``0.5 * ||v||^2`` term of the loss."""
+
+    lr: float
+    clip: float
+    l2: float
+
+    def step(self, model: StackedSkelNet) -> None:
+        with torch.no_grad():
+            params = list(model.parameters())
+            sq = sum(p.grad.reshape(model.k, -1).pow(2).sum(dim=1) for p in params)
+            scale = self.clip / torch.clamp(sq.sqrt(), min=self.clip)
+            for p in params:
+                g = p.grad.reshape(model.k, -1) * scale[:, None]
+                p.sub_(self.lr * g.reshape(p.shape))
+
+
 def _per_model(p: torch.Tensor, k: int) -> torch.Tensor:
     """View a stacked parameter as (K, -1) (branch-stacked tensors are K-major)."""
     return p.reshape(k, -1)
 
 
+def _build(config: SkelNetConfig, dataset: str, t_out: int, generator, upstream) -> StackedSkelNet:
+    return StackedSkelNet(config, dataset, 1, [generator or torch.Generator().manual_seed(0)])
 
-@lru_cache(maxsize=None)
-def parameter_count(variant: str, dataset: str) -> int:
-    """Parameters of one model of a named variant (layer-1 entries outside a branch's own
-    dims are held at zero and not counted)."""
-    return StackedSkelNet(VARIANTS[variant], dataset, 1, [torch.Generator().manual_seed(0)]).n_parameters()
+
+FAMILY = Family("skelnet", "SkelNet", VARIANTS, build=_build, official_iterations=ITERATIONS,
+                stacked=True)

@@ -19,8 +19,9 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
+from torch import nn
 
-from skelrepro.models.skelnet import LRELU_SLOPE, StackedSkelNet
+from skelrepro.models.family import LRELU_SLOPE
 
 _PRIOR = ("p1", "p2", "p3")
 
@@ -58,7 +59,7 @@ def _backward_act(activation: str, g: torch.Tensor, keep: torch.Tensor | None,
 
 
 @torch.no_grad()
-def loss_and_grad(model: StackedSkelNet, observed: torch.Tensor, target: torch.Tensor,
+def loss_and_grad(model: nn.Module, observed: torch.Tensor, target: torch.Tensor,
                   l2: float, dropout: dict | None) -> tuple[torch.Tensor, torch.Tensor]:
     """Per-model (loss, mse) of one training rollout, with every parameter's ``.grad`` set.
 

@@ -14,18 +14,15 @@ bit-identical weights; snapshots are written at the requested iterations.
 """
 from __future__ import annotations
 
-import time
 from pathlib import Path
+
 import numpy as np
 import torch
-from torch import nn
 from tqdm import tqdm
 
-from skelrepro.training.checkpoints import (LOG_EVERY, atomic_save, checkpoint_path, write_config,
-    write_log)
+from skelrepro.training.checkpoints import RunFiles, log_due
 from skelrepro.training.sampler import TrainSampler
-from skelrepro.training.runs import (POOLED, RunConfig, cache_root, load_for_run, run_dir,
-    run_seed, snapshot_path)
+from skelrepro.training.runs import POOLED, RunConfig, cache_root, load_for_run, run_seed
 from skelrepro.training.snapshots import build
 
 
@@ -53,10 +50,9 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
     dropout = torch.Generator(device=device).manual_seed(run_seed(run, data_id, 1))
     noise = np.random.RandomState(run_seed(run, data_id, 3))
     optimizer, schedule = model.configure_optimizer()
-    start, log = 0, []
-    ckpt_path = checkpoint_path(run, data_id, cache)
-    if ckpt_path.exists():
-        ckpt = torch.load(ckpt_path, weights_only=False)
+    files = RunFiles(run, data_id, cache, iterations, snapshots, checkpoint_every, checkpoint_seconds)
+    start = 0
+    if (ckpt := files.resume()) is not None:
         model.load_state_dict(ckpt["state"])
         optimizer.load_state_dict(ckpt["optimizer"])
         schedule.load_state_dict(ckpt["schedule"])
@@ -64,9 +60,7 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
         dropout.set_state(ckpt["dropout"])
         if "noise" in ckpt:  # checkpoints before input noise have none (and need none)
             noise.set_state(ckpt["noise"])
-        start, log = int(ckpt["iteration"]), list(ckpt["log"])
-    write_config(run, data_id, cache)
-    snapshots = set(snapshots) | {iterations}
+        start = int(ckpt["iteration"])
 
     def draw() -> tuple[torch.Tensor, list[str]]:
         windows, actions = sampler.labelled_batch(run.train.batch_size)
@@ -76,36 +70,20 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
         return torch.as_tensor(windows, dtype=torch.float32, device=device), actions
 
     model.train()
-    saved = time.monotonic()
     bar = tqdm(range(start, iterations), initial=start, total=iterations, disable=not progress,
                desc=run.label(), mininterval=2)
     for it in bar:
-        if hasattr(model, "train_step"):
-            loss = model.train_step(draw, optimizer, dropout)
-        else:
-            loss = model.loss(draw()[0], run.t_out, dropout)
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            nn.utils.clip_grad_norm_(model.parameters(), model.config.clip)
-            optimizer.step()
+        loss = model.train_step(draw, run.t_out, optimizer, dropout)
         schedule.step()
         done = it + 1
-        if done % LOG_EVERY == 0 or it == 0:
+        if log_due(done):
             terms = {k: v.item() for k, v in getattr(model, "terms", {}).items()}
-            log.append({"iteration": done, "loss": loss.item(), **terms})
+            files.log_row(done, {"loss": loss.item(), **terms})
             bar.set_postfix(loss=f"{loss.item():.4f}")
-        if done in snapshots:
-            atomic_save({"state": model.state_dict(), "iteration": done, "config": run.describe()},
-                        snapshot_path(run, data_id, done, cache))
-            write_log(log, run_dir(run, data_id, cache) / "log.csv")
-        if (done % checkpoint_every == 0 or done == iterations
-                or time.monotonic() - saved >= checkpoint_seconds):
-            atomic_save({"iteration": done, "state": model.state_dict(),
-                         "optimizer": optimizer.state_dict(), "schedule": schedule.state_dict(),
-                         "sampler": sampler.state(), "dropout": dropout.get_state(),
-                         "noise": noise.get_state(), "log": log},
-                        ckpt_path)
-            saved = time.monotonic()
+        files.after(done, model.state_dict, lambda: {
+            "state": model.state_dict(), "optimizer": optimizer.state_dict(),
+            "schedule": schedule.state_dict(), "sampler": sampler.state(),
+            "dropout": dropout.get_state(), "noise": noise.get_state()})
         if stop_after is not None and done >= stop_after:
             break
     bar.close()

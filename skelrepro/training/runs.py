@@ -18,12 +18,7 @@ from pathlib import Path
 
 from skelrepro.data.dataset import STANDARD_RATE, MotionData, load
 from skelrepro.data.specs import get_spec
-from skelrepro.models import crnn, css, merging, rrnn, skelnet
-
-# A run's family says which model it trains and how (training/loop.py); each family names its
-# variants (configurations) in its own module
-FAMILIES = {"skelnet": skelnet.VARIANTS, "crnn": crnn.VARIANTS, "merging": merging.VARIANTS,
-            "rrnn": rrnn.VARIANTS, "css": css.VARIANTS}
+from skelrepro.models.registry import get_family
 
 POOLED = "all"  # action name of a model trained on every action of the dataset
 
@@ -43,7 +38,6 @@ class TrainConfig:
         return {k: v for k, v in asdict(self).items() if v != getattr(TrainConfig(), k)}
 
 
-PAPER_ITERATIONS = 30_000
 CODE_VERSION = 2  # 2: bulk PCG64 dropout masks (hand-written step). Bump when a change alters trained weights, so old cache entries are not reused
 
 
@@ -69,7 +63,7 @@ class RunConfig:
     train_rates: tuple[int, ...] = (STANDARD_RATE,)  # row rates of the training files; (1, 2, 3): speed augmentation
     seed: int = 0
     train: TrainConfig = field(default_factory=TrainConfig)
-    family: str = "skelnet"  # a key of FAMILIES
+    family: str = "skelnet"  # a name in models.registry.FAMILIES
     # the frozen models this run reads (the Merging network: SkelNet's and the C-RNN's
     # snapshots); their configurations and iterations enter this run's key
     upstream: tuple["Upstream", ...] = ()
@@ -79,16 +73,9 @@ class RunConfig:
         object.__setattr__(self, "train_rates", tuple(sorted(set(self.train_rates))))
 
     @property
-    def model(self) -> (skelnet.SkelNetConfig | crnn.CRNNConfig | merging.MergingConfig
-                        | rrnn.RRNNConfig | css.CSSConfig):
-        if self.family not in FAMILIES:
-            raise ValueError(f"unknown model family {self.family!r}; known: {', '.join(FAMILIES)}")
-        variants = FAMILIES[self.family]
-        try:
-            return variants[self.variant]
-        except KeyError:
-            raise ValueError(f"unknown {self.family} variant {self.variant!r}; known: "
-                             f"{', '.join(variants)}") from None
+    def model(self):
+        """The model configuration: the family's named variant (models/<family>.py)."""
+        return get_family(self.family).config(self.variant)
 
     def describe(self) -> dict:
         model = asdict(self.model)

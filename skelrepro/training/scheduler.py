@@ -16,9 +16,9 @@ from multiprocessing import get_context
 from pathlib import Path
 import torch
 
+from skelrepro.models.registry import get_family
 from skelrepro.training.loop import train_run
 from skelrepro.training.checkpoints import resume_iteration, run_lock
-from skelrepro.models.skelnet import parameter_count
 from skelrepro.training.runs import RunConfig, cache_root, run_dir, snapshot_path
 from skelrepro.training.stacked import train_group
 
@@ -54,7 +54,7 @@ MAX_STACK_PARAMETERS = 6_000_000  # beyond this the stacked weights spill the ca
 
 def _chunks(group: list[RunConfig]) -> list[list[RunConfig]]:
     """Split a shape's runs into stacks of at most MAX_STACK_PARAMETERS, evenly."""
-    per_run = parameter_count(group[0].variant, group[0].dataset)
+    per_run = get_family(group[0].family).parameter_count(group[0].variant, group[0].dataset)
     n = -(-len(group) * per_run // MAX_STACK_PARAMETERS)
     size = -(-len(group) // n)
     return [group[i:i + size] for i in range(0, len(group), size)]
@@ -62,7 +62,7 @@ def _chunks(group: list[RunConfig]) -> list[list[RunConfig]]:
 
 def _cost(group: list[RunConfig]) -> int:
     """Work of a group: runs x rollout length x parameters (the matmuls dominate)."""
-    return len(group) * group[0].t_out * parameter_count(group[0].variant, group[0].dataset)
+    return len(group) * group[0].t_out * get_family(group[0].family).parameter_count(group[0].variant, group[0].dataset)
 
 
 def _makespan(groups: list[list[RunConfig]], jobs: int) -> int:
@@ -95,7 +95,7 @@ def _worker(args) -> bool:
         runs = [r for r in runs if not snapshot_path(r, data_id, iterations, cache).exists()]
         if not runs:
             return True
-        if runs[0].family != "skelnet":
+        if not get_family(runs[0].family).stacked:
             (run,) = runs
             train_run(run, root, data_id, iterations, snapshots, cache, device,
                              progress=progress)
@@ -158,9 +158,9 @@ def _train_free(todo: list[RunConfig], root, data_id: str, iterations: int,
         raise ValueError(f"{run_dir(past[0], data_id, cache)}: trained to {starts[past[0]]:,} "
                          f"iterations without keeping a snapshot at {iterations:,} (and "
                          f"{len(past) - 1} more runs); the plan must list it among the snapshots")
-    stacked = [r for r in todo if r.family == "skelnet"]
+    stacked = [r for r in todo if get_family(r.family).stacked]
     # generic-loop runs first: one big model each, the longest tasks
-    groups = [[r] for r in todo if r.family != "skelnet"]
+    groups = [[r] for r in todo if not get_family(r.family).stacked]
     groups += plan_groups(stacked, jobs, starts) if stacked else []
     tasks = [(g, str(root), data_id, iterations, snapshots, cache, device, progress, starts)
              for g in groups]
