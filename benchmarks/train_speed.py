@@ -13,11 +13,11 @@ Compares (1 torch thread, batch 16, code widths 128-256-128, long-term rollout):
   K=15       the library's hand-written step with fifteen models at once.
 C-RNN (1 thread, batch 16, hidden 1024, H3.6M dims, the converging loss, Adam, clip 5):
   naive      the two passes one after the other through autograd (the model's reference
-             path, ``loss(lockstep=False)``);
+             path, ``loss(hand_written=False)``);
   lockstep   the library's step: both passes as one batch, hand-written backward;
   bf16       the same step with its matmuls in bfloat16 (variant ``crnn_bf16``).
 RRNN (1 thread, batch 16, hidden 1024, 49 encoder + T decoder steps, SGD, clip 5):
-  naive      the step-by-step autograd rollout (``loss(fast=False)``);
+  naive      the step-by-step autograd rollout (``loss(hand_written=False)``);
   library    the same rollout with the hand-written backward (gru_rollout.py);
   bf16       the same with its matmuls in bfloat16 (variant ``rrnn_bf16``).
 CSS (1 thread, batch 16, H3.6M, one iteration = a discriminator and a generator update, each
@@ -77,8 +77,8 @@ def naive_iteration(model, opt, x, target):
     opt.step()
 
 
-def engine_iteration(model, opt, window, t_out, **fast):
-    loss = model.loss(window, t_out, **fast)
+def engine_iteration(model, opt, window, t_out, **hand_written):
+    loss = model.loss(window, t_out, **hand_written)
     opt.zero_grad(set_to_none=True)
     loss.backward()
     nn.utils.clip_grad_norm_(model.parameters(), model.config.clip)
@@ -108,7 +108,7 @@ def crnn_cases(t: int, b: int) -> dict:
         model = CRNN(CRNN_VARIANTS[variant], 54, torch.Generator().manual_seed(0)).train()
         opt, _ = model.configure_optimizer()
         cases[name] = (1, lambda m=model, o=opt, ls=lockstep:
-                       engine_iteration(m, o, torch.randn(b, 10 + t, 54), t, lockstep=ls))
+                       engine_iteration(m, o, torch.randn(b, 10 + t, 54), t, hand_written=ls))
     return cases
 
 
@@ -119,7 +119,7 @@ def rrnn_cases(t: int, b: int) -> dict:
         model = RRNN(RRNN_VARIANTS[variant], 54, torch.Generator().manual_seed(0))
         opt, _ = model.configure_optimizer()
         cases[name] = (1, lambda m=model, o=opt, f=fast:
-                       engine_iteration(m, o, torch.randn(b, 50 + t, 54), t, fast=f))
+                       engine_iteration(m, o, torch.randn(b, 50 + t, 54), t, hand_written=f))
     return cases
 
 

@@ -3,9 +3,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
+from skelrepro.data.check import check_folder, format_report
 from skelrepro.data.io import DataError
-from skelrepro.experiments.plan import TABLES
+from skelrepro.data.manifest import data_id
+from skelrepro.data.synthetic import write_synthetic
+from skelrepro.experiments.context import context
+from skelrepro.experiments.plan import JOBS, TABLES
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -20,31 +25,23 @@ def main(argv: list[str] | None = None) -> int:
     synth.add_argument("--seed", type=int, default=0)
     train = sub.add_parser("train", help="train every run a profile's tables need")
     train.add_argument("--profile", default="cpu")
-    train.add_argument("--tables", nargs="*", default=list(TABLES), choices=TABLES,
-                       help="skelnet: Tables 1a/1b/2 and Figure 2; table3, table3_budget: notebook "
-                            "05; table4, table4_variance: notebook 03; cmu_gap: notebook 07; "
-                            "crnn_curve, skeltnet: notebook 04; rrnn_curve, css_curve, "
-                            "baselines: notebook 08; table4_baselines: notebook 09 "
-                            "(default: all)")
+    train.add_argument("--tables", nargs="*", default=list(TABLES), choices=TABLES, metavar="TABLE",
+                       help="the jobs to train (default: all): " + "; ".join(
+                           f"{name} (notebook {spec.notebook})" for name, spec in JOBS.items()))
     train.add_argument("--data", required=True)
     train.add_argument("--jobs", type=int, default=2)
     train.add_argument("--device", default="cpu")
     args = parser.parse_args(argv)
     try:
         if args.command == "data" and args.data_command == "check":
-            from skelrepro.data.check import check_folder, format_report
-            from skelrepro.data.manifest import data_id
             reports = check_folder(args.path)
             print(format_report(reports))
             print(f"data id: {data_id(args.path)}")
             return 1 if any(r.errors for r in reports) else 0
         if args.command == "data" and args.data_command == "synth":
-            from skelrepro.data.synthetic import write_synthetic
             print(write_synthetic(args.path, seed=args.seed))
             return 0
         if args.command == "train":
-            from pathlib import Path
-            from skelrepro.experiments.context import context
             ctx = context(args.profile, str(Path(args.data).resolve()), device=args.device,
                           jobs=args.jobs)
             ctx.train(*args.tables, progress=True)

@@ -31,7 +31,7 @@ def run(profile: str, data_dir: str | None, out_dir: str | None,
     the notebooks receive them relative to the repository, so nothing records this
     machine's absolute layout.
     """
-    import papermill
+    import papermill  # a test extra, not a dependency of the library
 
     data = display_path(Path(data_dir).expanduser().resolve()) if data_dir else None
     out = display_path(Path(out_dir).expanduser().resolve()) if out_dir else None

@@ -96,7 +96,7 @@ def test_lockstep_backward_matches_autograd(alpha, beta, same_gradients):
             p.add_(0.1 * torch.randn(p.shape, generator=torch.Generator().manual_seed(p.numel()), dtype=p.dtype))
     window = torch.randn(3, 10 + 7, 5, generator=torch.Generator().manual_seed(6), dtype=torch.float64)
     same_gradients(model, lambda: model.loss(window, 7, torch.Generator().manual_seed(7)),
-                   lambda: model.loss(window, 7, torch.Generator().manual_seed(7), lockstep=False))
+                   lambda: model.loss(window, 7, torch.Generator().manual_seed(7), hand_written=False))
 
 
 def test_bf16_matmuls_stay_close_to_fp32_and_keep_run_keys(close_in_bf16):

@@ -139,6 +139,7 @@ def test_upstream_runs_and_their_iterations_enter_the_key():
     assert "on long_prior@3 + crnn@3" in _merging_run(3).label()
 
 
+@pytest.mark.slow
 def test_pool_workers_end_when_their_parent_is_killed(tmp_path):
     """A killed ``train`` leaves no worker training on: the pool's initializer watches."""
     script = tmp_path / "parent.py"

@@ -11,6 +11,7 @@ from skelrepro.reproduce import main, run
 from skelrepro.training.runs import CODE_VERSION
 
 
+@pytest.mark.slow
 def test_runner_writes_tables_with_provenance(tmp_path, synthetic_root):
     out = tmp_path / "results"
     run("smoke", str(synthetic_root), out, notebooks=["01"])
@@ -26,6 +27,7 @@ def test_runner_writes_tables_with_provenance(tmp_path, synthetic_root):
     assert prov["trainer_code_version"] == CODE_VERSION
 
 
+@pytest.mark.slow
 def test_recorded_paths_are_relative_to_the_repository(tmp_path, synthetic_root):
     """Executed notebooks and provenance carry no absolute path of the machine that ran them."""
     out = tmp_path / "results"

@@ -42,7 +42,7 @@ def test_the_encoder_reads_all_but_the_last_observed_frame_and_the_decoder_feeds
 def test_training_rollout_matches_autograd(one_hot, same_gradients):
     model = RRNN(dataclasses.replace(SMALL, one_hot=one_hot), 4, torch.Generator().manual_seed(1)).double()
     window = torch.randn(3, 8 + 5, 4, generator=torch.Generator().manual_seed(2), dtype=torch.float64)
-    same_gradients(model, lambda: model.loss(window, 5), lambda: model.loss(window, 5, fast=False))
+    same_gradients(model, lambda: model.loss(window, 5), lambda: model.loss(window, 5, hand_written=False))
 
 
 def test_bf16_matmuls_stay_close_to_fp32_and_keep_run_keys(close_in_bf16):

@@ -10,6 +10,7 @@ profile are set from one validation curve per family (``curves``).
 """
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import pandas as pd
@@ -19,24 +20,28 @@ from skelrepro.data.io import DataError
 from skelrepro.data.specs import get_spec
 from skelrepro.data.synthetic import is_synthetic
 from skelrepro.eval.evaluation import evaluate
-from skelrepro.eval.metrics import LONG_METRICS, SHORT_METRICS, TABLE2_METRICS
+from skelrepro.eval.metrics import LONG_METRICS, SHORT_METRICS
 from skelrepro.eval.protocol import SOURCE_LEN
 from skelrepro.experiments.context import Context
 from skelrepro.experiments.evaldata import eval_data, run_eval_data, run_predictor, split_curve
 from skelrepro.experiments.plan import (BASELINES, CURVE_RUNS, LONG, NOISE_LEVELS, SHORT,
-                                        TABLE2_ACTIONS, baseline_noise_runs, baseline_runs,
+                                        baseline_noise_runs, baseline_runs,
                                         noise_std)
-from skelrepro.models import css, rrnn
+from skelrepro.models import css
 from skelrepro.models.registry import get_family
 from skelrepro.models.nearest import (GRID_K, GRID_MATCH, Choice, choose, library_ids,
                                       nearest_neighbour, validation_grid)
 from skelrepro.models.zero_velocity import zero_velocity
+from skelrepro.experiments.rows import LAST_MODEL, horizon_table, iterations_note, method_rows
+from skelrepro.experiments.rows import table2 as rows_table2
 from skelrepro.reporting.export import export_predictions
+from skelrepro.reporting.names import BASELINES as BASELINE_NAMES
+from skelrepro.reporting.names import NEAREST, ZERO_VELOCITY
 from skelrepro.reporting.paper import T4_PARAMETERS
 from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
 
-OURS = {"RRNN": "RRNN, Residual (SA) (ours)", "CSS": "CSS (ours)"}
-ZV = "zero-velocity"
+OURS = BASELINE_NAMES
+ZV = ZERO_VELOCITY
 PAPER_NAMES = {ours: paper for paper, ours in OURS.items()}
 # each family's curve run (plan.CURVE_RUNS), its label, horizon and metric
 CURVES = {"rrnn": ("RRNN (walking)", SHORT, "MoF10"), "css": ("CSS (every action)", LONG, "MoF25")}
@@ -47,14 +52,13 @@ def parameter_table() -> pd.DataFrame:
     paper's figure (its Table 4)."""
     rows = []
     for dataset in ("h36m", "cmu"):
-        spec = get_spec(dataset)
-        dim = len(spec.used_dims)
         if dataset == "h36m":
-            config = rrnn.VARIANTS[BASELINES["RRNN"][1]]
+            family, variant = BASELINES["RRNN"]
             rows.append(dict(method="RRNN", dataset=dataset, part="all (one action's model)",
-                             parameters=rrnn.parameter_count(config, dim)))
-        model = css.CSS(css.VARIANTS[BASELINES["CSS"][1]], dim, spec.actions, css.PADDING[dataset],
-                        torch.Generator().manual_seed(0))
+                             parameters=get_family(family).parameter_count(variant, dataset)))
+        family, variant = BASELINES["CSS"]
+        model = get_family(family).build(css.VARIANTS[variant], dataset, LONG,
+                                         torch.Generator().manual_seed(0), ())
         counts = css.part_counts(model)
         rows += [dict(method="CSS", dataset=dataset, part=part, parameters=counts[key])
                  for part, key in (("generator (used at test time)", "generator"),
@@ -67,12 +71,10 @@ def parameter_table() -> pd.DataFrame:
 
 
 def budget_note(ctx: Context, method: str) -> str:
-    family = BASELINES[method][0]
-    official = get_family(family).official_iterations
     regime = ("one model per action" if method == "RRNN" else
               "one model on every action, pooled stats, 25 frames (short-term: its first 10)")
-    return (f"{regime}; {ctx.profile.budget(family):,} iterations (official {official:,}), "
-            f"{ctx.profile.name} profile; last model (no test-set selection)")
+    return (f"{regime}; {iterations_note(ctx.profile, BASELINES[method][0])}, "
+            f"{ctx.profile.name} profile; {LAST_MODEL}")
 
 
 def protocols(ctx: Context) -> tuple[str, ...]:
@@ -115,31 +117,20 @@ def _first_frames(predict, t_model: int):
 
 def _rows(ctx: Context, evals: dict, protocol: str, t_out: int, metrics: tuple[str, ...],
           actions: tuple[str, ...] | None = None) -> list[dict]:
-    rows = []
-    for label in (*OURS, ZV):  # the paper's row order
-        for (key, dataset, action, t), ev in evals.items():
-            if key == label and t == t_out and (actions is None or action in actions):
-                rows += summary_rows(dataset, protocol, OURS.get(label, label), action, ev.summary(),
-                                     t_out, len(ev.windows), metrics,
-                                     note="" if label == ZV else budget_note(ctx, label))
-    return rows
+    notes = {label: budget_note(ctx, label) for label in OURS}
+    return method_rows(evals, protocol, (*OURS, ZV), t_out, metrics, OURS,  # the paper's row order
+                       lambda label: notes.get(label, ""), actions)
 
 
 def table1(ctx: Context, evals: dict[str, dict], t_out: int) -> pd.DataFrame:
     """The baselines' rows of Table 1(b) (T = 10) or 1(a) (T = 25), per action, beside
     zero-velocity and the paper. ``evals``: protocol -> evaluations()."""
-    metrics = SHORT_METRICS if t_out == SHORT else LONG_METRICS
-    rows = [r for protocol, ev in evals.items() for r in _rows(ctx, ev, protocol, t_out, metrics)]
-    return attach_paper(with_aggregates(rows), "table1b" if t_out == SHORT else "table1a",
-                        PAPER_NAMES, real_data=not ctx.synthetic)
+    return horizon_table(evals, t_out, partial(_rows, ctx), PAPER_NAMES, ctx.synthetic)
 
 
 def table2(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
     """The baselines' rows of Table 2 (H3.6M, 80-400 ms, its three actions)."""
-    rows = [r for protocol, ev in evals.items()
-            for r in _rows(ctx, ev, protocol, SHORT, TABLE2_METRICS, TABLE2_ACTIONS)
-            if r["dataset"] == "h36m"]
-    return attach_paper(pd.DataFrame(rows), "table2", PAPER_NAMES, real_data=not ctx.synthetic)
+    return rows_table2(evals, partial(_rows, ctx), PAPER_NAMES, ctx.synthetic)
 
 
 def nearest(ctx: Context) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -229,9 +220,6 @@ def table4(ctx: Context, evals: dict[str, dict], choices: dict[str, Choice]) -> 
                                      note=_noise_note(ctx, method, sigma, choices[dataset]))
     return attach_paper(with_aggregates(rows), "table4", PAPER_NAMES, real_data=not ctx.synthetic,
                         published_averages=True)
-
-
-NEAREST = "nearest neighbour (ours)"
 
 
 def nearest_grid(root: str | Path, dataset: str, actions: list[str], t_out: int,

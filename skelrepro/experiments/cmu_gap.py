@@ -19,7 +19,8 @@ from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.experiments.context import Context
 from skelrepro.eval.evaluation import evaluate
 from skelrepro.models.nearest import grid_means
-from skelrepro.experiments.baselines import NEAREST, nearest_table
+from skelrepro.experiments.baselines import nearest_table
+from skelrepro.reporting.names import NEAREST, ZERO_VELOCITY
 from skelrepro.experiments.headline import column_cut_table
 from skelrepro.experiments.evaldata import (cmu_per_action_actions, eval_data, evaluate_runs,
     zero_velocity_rows)
@@ -31,7 +32,7 @@ from skelrepro.training.runs import TrainConfig
 from skelrepro.experiments.studies import paired_difference
 
 METRIC = "MoF25"
-ZV = "zero-velocity"
+ZV = ZERO_VELOCITY
 
 
 def gap_actions(ctx: Context) -> tuple[str, ...]:

@@ -12,16 +12,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
-import torch
 
 from skelrepro.data.io import DataError
 from skelrepro.data.manifest import data_id
 from skelrepro.data.synthetic import is_synthetic, synthetic_root_in, write_synthetic
-from skelrepro.experiments.plan import Job, jobs, table_runs
+from skelrepro.experiments.evaldata import available, cmu_per_action_actions
+from skelrepro.experiments.plan import Job, Trained, jobs, table_runs
 from skelrepro.experiments.profiles import Profile, get_profile
 from skelrepro.training.runs import RunConfig, cache_root
 from skelrepro.reporting.provenance import REPO, display_path, provenance, repo_path
 from skelrepro.reporting.tables import wide, write_table
+from skelrepro.training.scheduler import set_threads, train_runs
 
 @dataclass(frozen=True)
 class Context:
@@ -42,20 +43,19 @@ class Context:
 
     def runs(self, table: str) -> list[RunConfig]:
         """The runs behind one of notebook 02's tables or figures (plan.table_runs)."""
-        from skelrepro.experiments.evaldata import cmu_per_action_actions
         return table_runs(table, self.avail, self.profile, cmu_per_action_actions(self.root, self.avail))
 
     def jobs_for(self, *tables: str) -> list[Job]:
-        from skelrepro.experiments.evaldata import cmu_per_action_actions
         return jobs(tables, self.avail, self.profile, cmu_per_action_actions(self.root, self.avail))
 
-    def train(self, *tables: str, progress: bool = False) -> None:
-        """Train (or find in the cache) every run ``tables`` need, and say how many. Jobs of
-        one budget train together, so the workers are better packed."""
-        from skelrepro.training.scheduler import train_runs
+    def train(self, *tables: str, progress: bool = False) -> Trained:
+        """Train (or find in the cache) every run ``tables`` need, and say how many; returns
+        the jobs (their budgets are the ones the tables report). Jobs of one budget train
+        together, so the workers are better packed."""
+        planned = self.jobs_for(*tables)
         merged: dict = {}
         # runs that read other runs' snapshots (the Merging network) train after all others
-        for job in sorted(self.jobs_for(*tables), key=lambda j: any(r.upstream for r in j.runs)):
+        for job in sorted(planned, key=lambda j: any(r.upstream for r in j.runs)):
             key = (any(r.upstream for r in job.runs), job.iterations, job.snapshots)
             merged.setdefault(key, {}).update(dict.fromkeys(job.runs))
         for (_, iterations, snapshots), runs in merged.items():
@@ -63,6 +63,7 @@ class Context:
                        device=self.device, jobs=self.jobs, progress=progress)
             print(f"{', '.join(tables)}: {len(runs)} runs at {iterations:,} iterations, "
                   "trained or found in the cache", flush=True)
+        return Trained(tuple(planned))
 
     def provenance(self, table: str, **extra) -> dict:
         return provenance(self.profile.name, self.root, self.profile.seeds, self.started,
@@ -82,9 +83,8 @@ def context(profile: str, data_dir: str | None = None, out_dir: str | None = Non
     """Resolve once: the data folder (``data_dir``, or the generated synthetic data for a
     synthetic profile), its identity and evaluable actions, and the output folder
     (``out_dir``, default results/ for real data, build/smoke for synthetic)."""
-    from skelrepro.experiments.evaldata import available
     prof = get_profile(profile)
-    torch.set_num_threads(1)
+    set_threads(1)  # evaluation too: a table must not depend on the machine's core count
     if data_dir:
         root = repo_path(data_dir)
         if not root.is_dir():

@@ -21,6 +21,7 @@ from skelrepro.eval.protocol import TRAINING, VALIDATION
 from skelrepro.experiments.plan import LONG, SHORT
 from skelrepro.training.snapshots import load_snapshot, predictor
 from skelrepro.training.runs import POOLED, RunConfig, snapshot_path
+from skelrepro.reporting.names import ZERO_VELOCITY
 from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
 from skelrepro.eval.metrics import LONG_METRICS, SHORT_METRICS
 
@@ -72,7 +73,7 @@ def zero_velocity_table(root: str | Path, avail: dict[str, list[str]],
             for protocol in protocols:
                 for t_out, metrics in ((SHORT, SHORT_METRICS), (LONG, LONG_METRICS)):
                     rows += zero_velocity_rows(dataset, root, action, protocol, t_out, metrics)
-    return attach_paper(with_aggregates(rows), "zero_velocity", {"zero-velocity": "zero-velocity"},
+    return attach_paper(with_aggregates(rows), "zero_velocity", {ZERO_VELOCITY: "zero-velocity"},
                         real_data=not is_synthetic(root))
 
 
@@ -80,7 +81,7 @@ def zero_velocity_rows(dataset: str, root: str | Path, action: str, protocol: st
                        metrics: tuple[str, ...]) -> list[dict]:
     """Zero-velocity's rows for one action, protocol and horizon (the floor every table shows)."""
     ev = evaluate(eval_data(dataset, root, action), action, protocol, t_out, zero_velocity)
-    return summary_rows(dataset, protocol, "zero-velocity", action, ev.summary(), t_out,
+    return summary_rows(dataset, protocol, ZERO_VELOCITY, action, ev.summary(), t_out,
                         len(ev.windows), metrics)
 
 
@@ -119,7 +120,7 @@ def split_curve(run: RunConfig, root: str | Path, avail: dict[str, list[str]],
                 value = np.mean([evaluate(data[a], a, split, t_out, predict).summary()[metric] for a in actions])
                 rows.append(dict(label=label, split=split, iteration=it, action="average", value=value))
         value = np.mean([evaluate(data[a], a, split, t_out, zero_velocity).summary()[metric] for a in actions])
-        rows.append(dict(label="zero-velocity", split=split, iteration=None, action="average", value=value))
+        rows.append(dict(label=ZERO_VELOCITY, split=split, iteration=None, action="average", value=value))
     return pd.DataFrame(rows)
 
 

@@ -15,7 +15,7 @@ from skelrepro.data.parts import get_partition
 from skelrepro.reporting import paper as paper_numbers
 from skelrepro.training.runs import POOLED, RunConfig, run_dir
 from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
-from skelrepro.reporting.names import METHOD, PER_ACTION, method_of
+from skelrepro.reporting.names import METHOD, PER_ACTION, ZERO_VELOCITY, method_of
 from skelrepro.experiments.evaldata import (evaluate_runs, run_eval_data, run_predictor,
     zero_velocity_rows)
 from skelrepro.reporting.export import rescore
@@ -94,7 +94,7 @@ def column_cut_table(paths: list[Path], columns: int = OFFICIAL_CMU_COLUMNS) -> 
         if str(z["dataset"]) != "cmu" or str(z["method"]) != METHOD:
             continue
         action, metric = str(z["action"]), f"MoF{z['ground_truth'].shape[1]}"
-        for method, zv in ((METHOD, False), ("zero-velocity", True)):
+        for method, zv in ((METHOD, False), (ZERO_VELOCITY, True)):
             every, cut = (rescore(path, c, zv)[metric] for c in (None, columns))
             rows.append({"action": action, "method": method, "metric": metric,
                          "every column": every, f"first {columns}": cut, "change": cut - every,

@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 from skelrepro.experiments.profiles import Profile
 from skelrepro.training.runs import POOLED, RunConfig, TrainConfig, Upstream
@@ -103,6 +104,24 @@ class Job:
     runs: tuple[RunConfig, ...]
     iterations: int  # the snapshot the table reports
     snapshots: tuple[int, ...] = ()  # extra snapshots kept on the way
+
+
+@dataclass(frozen=True)
+class Trained:
+    """What ``Context.train`` trained: its jobs, which the notebooks read their budgets
+    from, so that training and reading cannot disagree."""
+
+    jobs: tuple[Job, ...]
+
+    def budget(self, table: str, family: str | None = None) -> int:
+        """The iterations ``table``'s rows report (of ``family``'s job, where a table trains
+        several families)."""
+        found = {j.iterations for j in self.jobs if j.table == table
+                 and (family is None or all(r.family == family for r in j.runs))}
+        if len(found) != 1:
+            raise ValueError(f"{table}{f' ({family})' if family else ''}: "
+                             f"{'no job' if not found else 'jobs of several budgets'} trained")
+        return found.pop()
 
 
 def reading_iterations(profile: Profile, reading: str) -> int:
@@ -339,23 +358,30 @@ def _by_family(table: str, runs, profile: Profile, families: tuple[str, ...]) ->
     return out
 
 
+@dataclass(frozen=True)
+class JobSpec:
+    notebook: str  # the notebook whose tables read the job's runs
+    plan: Callable[[dict, Profile, tuple], list[Job]]  # (avail, profile, cmu_per_action) -> jobs
+
+
 JOBS = {
-    "skelnet": _skelnet_job,
-    "table3": lambda avail, profile, _: _study("table3", ablation_runs(avail, profile.study_seeds), profile),
-    "table3_budget": _table3_budget_job,
-    "table4": lambda avail, profile, _: _study(
-        "table4", robustness_runs(avail, profile.study_seeds, ("std",)), profile),
-    "table4_variance": _table4_variance_job,
-    "cmu_gap": _cmu_gap_job,
-    "crnn_curve": _curve_job("crnn"),
-    "skeltnet": lambda avail, profile, _: _by_family(
-        "skeltnet", skeltnet_runs(avail, profile).values(), profile, ("skelnet", "crnn", "merging")),
-    "rrnn_curve": _curve_job("rrnn"),
-    "css_curve": _curve_job("css"),
-    "baselines": lambda avail, profile, _: _by_family(
-        "baselines", baseline_runs(avail, profile).values(), profile, ("rrnn", "css")),
-    "table4_baselines": lambda avail, profile, _: _by_family(
-        "table4_baselines", baseline_noise_runs(avail, profile).values(), profile, ("rrnn", "css")),
+    "skelnet": JobSpec("02", _skelnet_job),
+    "table3": JobSpec("05", lambda avail, profile, _: _study(
+        "table3", ablation_runs(avail, profile.study_seeds), profile)),
+    "table3_budget": JobSpec("05", _table3_budget_job),
+    "table4": JobSpec("03", lambda avail, profile, _: _study(
+        "table4", robustness_runs(avail, profile.study_seeds, ("std",)), profile)),
+    "table4_variance": JobSpec("03", _table4_variance_job),
+    "cmu_gap": JobSpec("07", _cmu_gap_job),
+    "crnn_curve": JobSpec("04", _curve_job("crnn")),
+    "skeltnet": JobSpec("04", lambda avail, profile, _: _by_family(
+        "skeltnet", skeltnet_runs(avail, profile).values(), profile, ("skelnet", "crnn", "merging"))),
+    "rrnn_curve": JobSpec("08", _curve_job("rrnn")),
+    "css_curve": JobSpec("08", _curve_job("css")),
+    "baselines": JobSpec("08", lambda avail, profile, _: _by_family(
+        "baselines", baseline_runs(avail, profile).values(), profile, ("rrnn", "css"))),
+    "table4_baselines": JobSpec("09", lambda avail, profile, _: _by_family(
+        "table4_baselines", baseline_noise_runs(avail, profile).values(), profile, ("rrnn", "css"))),
 }
 TABLES = tuple(JOBS)  # every job name, in the order the notebooks use them
 
@@ -373,4 +399,4 @@ def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
     unknown = [t for t in tables if t not in JOBS]
     if unknown:
         raise ValueError(f"unknown table {unknown[0]!r}; known: {', '.join(TABLES)}")
-    return [job for table in tables for job in JOBS[table](avail, profile, cmu_per_action)]
+    return [job for table in tables for job in JOBS[table].plan(avail, profile, cmu_per_action)]

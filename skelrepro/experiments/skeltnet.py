@@ -10,32 +10,31 @@ paper's numbers only, with that reason.
 """
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import pandas as pd
 
 from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.experiments.context import Context
 from skelrepro.eval.evaluation import evaluate
-from skelrepro.reporting.names import METHOD
-from skelrepro.eval.metrics import SHORT_METRICS, LONG_METRICS, TABLE2_METRICS
+from skelrepro.experiments.rows import LAST_MODEL, horizon_table, iterations_note, method_rows
+from skelrepro.experiments.rows import table2 as rows_table2
+from skelrepro.reporting.names import METHOD, SKELTNET, SKELTNET_AVERAGE, ZERO_VELOCITY
 from skelrepro.reporting.export import export_predictions
 from skelrepro.experiments.evaldata import run_actions, run_eval_data, run_predictor, split_curve
-from skelrepro.models.registry import get_family
 from skelrepro.training.checkpoints import load_snapshot_state
-from skelrepro.experiments.plan import CRNN_CURVE_RUN, SHORT, TABLE2_ACTIONS, skeltnet_runs
+from skelrepro.experiments.plan import CRNN_CURVE_RUN, SHORT, skeltnet_runs
 from skelrepro.training.runs import POOLED, RunConfig, run_dir
 from skelrepro.experiments.studies import paired_difference
-from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
+from skelrepro.reporting.tables import attach_paper, with_aggregates
 
-AVERAGE = "w/o M"  # Table 6: the two components averaged, nothing trained
-OURS = {"SkelNet": METHOD, "Skel-TNet": "Skel-TNet (ours)", "C-RNN": "C-RNN (ours)",
-        "spatial": "spatial SkelNet, long prior (ours)",
-        "C-RNN (sampling-based loss)": "C-RNN, sampling-based loss (ours)",
-        "w/o T": "w/o T (ours)", "w/o S": "w/o S (ours)", AVERAGE: "w/o M (ours)",
-        "official flattening": "Skel-TNet, the official code's flattening (ours)"}
-ZV = "zero-velocity"
+AVERAGE = SKELTNET_AVERAGE
+OURS = SKELTNET
+ZV = ZERO_VELOCITY
 # our method names -> the paper's, for the tables that print Skel-TNet beside SkelNet
 BESIDE_SKELNET = {OURS["Skel-TNet"]: "Skel-TNet", METHOD: "SkelNet"}
+BESIDE = ("Skel-TNet", "SkelNet", ZV)  # the rows of notebook 04's Tables 1 and 2
 JOINTLY = ("trained jointly (1)", "trained jointly (2)")
 JOINTLY_NOTE = ("not reproduced: the paper does not say which parts are frozen when, for how "
                 "long or with which losses")
@@ -48,9 +47,8 @@ def budget(ctx: Context, run: RunConfig) -> int:
 def budget_note(ctx: Context) -> str:
     p = ctx.profile
     return (f"one model per action (CMU: one on all actions, pooled stats); C-RNN "
-            f"{p.budget('crnn'):,} iterations (official {get_family('crnn').official_iterations:,}), "
-            f"Merging {p.budget('merging'):,}, "
-            f"SkelNet {p.budget('skelnet'):,}; {p.name} profile; last model (no test-set selection)")
+            f"{iterations_note(p, 'crnn')}, Merging {p.budget('merging'):,}, "
+            f"SkelNet {p.budget('skelnet'):,}; {p.name} profile; {LAST_MODEL}")
 
 
 def _average(a, b):
@@ -80,35 +78,25 @@ def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
     return out
 
 
-def _rows(ctx: Context, evals: dict, protocol: str, labels: tuple[str, ...], t_out: int,
+def _rows(ctx: Context, labels: tuple[str, ...], evals: dict, protocol: str, t_out: int,
           metrics: tuple[str, ...], actions: tuple[str, ...] | None = None) -> list[dict]:
     """Table rows of ``labels`` (ZV for zero-velocity) at ``t_out``, on ``actions`` or all."""
-    rows = []
-    for label in labels:  # in the order asked: a table's methods in the paper's row order
-        for (key, dataset, action, t), ev in evals.items():
-            if key == label and t == t_out and (actions is None or action in actions):
-                rows += summary_rows(dataset, protocol, OURS.get(label, label), action, ev.summary(),
-                                     t_out, len(ev.windows), metrics,
-                                     note="" if label == ZV else budget_note(ctx))
-    return rows
+    note = budget_note(ctx)
+    return method_rows(evals, protocol, labels, t_out, metrics, OURS,
+                       lambda label: "" if label == ZV else note, actions)
 
 
 def table1(ctx: Context, evals: dict[str, dict], t_out: int) -> pd.DataFrame:
     """Table 1(b) (T = 10) or 1(a) (T = 25): Skel-TNet beside our SkelNet, zero-velocity and
     the paper, per action. ``evals``: protocol -> evaluations()."""
-    metrics = SHORT_METRICS if t_out == SHORT else LONG_METRICS
-    rows = [r for protocol, ev in evals.items()
-            for r in _rows(ctx, ev, protocol, ("Skel-TNet", "SkelNet", ZV), t_out, metrics)]
-    table = "table1b" if t_out == SHORT else "table1a"
-    return attach_paper(with_aggregates(rows), table, BESIDE_SKELNET, real_data=not ctx.synthetic)
+    return horizon_table(evals, t_out, partial(_rows, ctx, BESIDE),
+                         BESIDE_SKELNET, ctx.synthetic)
 
 
 def table2(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
     """Table 2: H3.6M Euler error at 80-400 ms on its three actions (the evaluable ones)."""
-    rows = [r for protocol, ev in evals.items()
-            for r in _rows(ctx, ev, protocol, ("Skel-TNet", "SkelNet", ZV), SHORT, TABLE2_METRICS,
-                           TABLE2_ACTIONS) if r["dataset"] == "h36m"]
-    return attach_paper(pd.DataFrame(rows), "table2", BESIDE_SKELNET, real_data=not ctx.synthetic)
+    return rows_table2(evals, partial(_rows, ctx, BESIDE),
+                       BESIDE_SKELNET, ctx.synthetic)
 
 
 def table5(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
@@ -116,7 +104,7 @@ def table5(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
     alone, each trained on its own, short-term, per action and averaged over every action."""
     labels = ("SkelNet", "C-RNN", "C-RNN (sampling-based loss)")
     rows = [r for protocol, ev in evals.items()
-            for r in _rows(ctx, ev, protocol, (*labels, ZV), SHORT, ("MoF10",))]
+            for r in _rows(ctx, (*labels, ZV), ev, protocol, SHORT, ("MoF10",))]
     # the paper prints three actions per dataset and its average over all of them
     return attach_paper(with_aggregates(rows), "table5", {OURS[k]: k for k in labels},
                         real_data=not ctx.synthetic, published_averages=True)
@@ -128,7 +116,7 @@ def table6(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
     with the official code's flattening (it mixes the samples of a batch)."""
     labels = ("Skel-TNet", "w/o T", "w/o S", AVERAGE, "official flattening")
     rows = [r for protocol, ev in evals.items()
-            for r in _rows(ctx, ev, protocol, labels, SHORT, ("MoF10",))]
+            for r in _rows(ctx, labels, ev, protocol, SHORT, ("MoF10",))]
     df = with_aggregates(rows)
     df = df[df["action"].isin(["average", "std"])]
     datasets = list(dict.fromkeys(df["dataset"]))

@@ -23,6 +23,7 @@ from skelrepro.models.skelnet import FAMILY as SKELNET
 from skelrepro.data.parts import get_partition
 from skelrepro.experiments.plan import (BUDGET_CHECK, LONG, NOISE_LEVELS, NOISE_READINGS, TABLE3,
     TABLE3_EXTRA, noise_std, reading_iterations, study_runs)
+from skelrepro.reporting.paper import PAPER, T4_PARAMETERS
 from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
 
 METRIC = "MoF25"
@@ -237,7 +238,6 @@ def noise_curves(table: pd.DataFrame, protocol: str = "srnn8") -> pd.DataFrame:
 def paper_noise_rows(ctx: Context) -> dict | None:
     """The paper's Table 4 rows as {dataset: {method: {level: value}}} (for the figure);
     None on synthetic data, where the paper's numbers mean nothing."""
-    from skelrepro.reporting.paper import PAPER
     if ctx.synthetic:
         return None
     out: dict = {}
@@ -341,6 +341,5 @@ def budget_summary(conv: pd.DataFrame) -> str:
 
 def parameter_note(datasets: tuple[str, ...]) -> str:
     """Table 4's parameter column: SkelNet's computed count beside the paper's."""
-    from skelrepro.reporting.paper import T4_PARAMETERS
     counts = ", ".join(f"{d} {SKELNET.parameter_count('skelnet', d):,}" for d in datasets)
     return f"Parameters (Table 4's last column): SkelNet {counts} (paper: {T4_PARAMETERS['SkelNet']})."

@@ -124,11 +124,11 @@ class CRNN(Forecaster):
         return 0.5 * sum((p ** 2).sum() for p in (self.w_1, self.b_1, self.w_2, self.b_2))
 
     def loss(self, window: torch.Tensor, t_out: int, generator: torch.Generator | None = None,
-             lockstep: bool = True) -> torch.Tensor:
+             hand_written: bool = True) -> torch.Tensor:
         """The converging loss on a batch of normalized windows (B, S + t_out, dim) whose
         last ``t_out`` frames are the targets and frame S - 1 the seed. Rows of one draw of
         dropout masks: the teacher-forced pass first, then the free-running one.
-        ``lockstep`` runs both passes as one batch with the hand-written backward
+        ``hand_written`` runs both passes as one batch with the hand-written backward
         (gru_rollout.py); False: two autograd rollouts, the reference it is tested against."""
         c = self.config
         seed, target = window[:, -t_out - 1], window[:, -t_out:]
@@ -136,7 +136,7 @@ class CRNN(Forecaster):
         rows = [(given_in, t_out)] * bool(c.alpha) + [(given_in, 1)] * bool(c.beta)
         n = len(window) if c.alpha else 0
         keep = self.draw_keep(len(window) * len(rows), t_out, generator)
-        if lockstep:
+        if hand_written:
             inputs = torch.cat([r for r, _ in rows])
             given = tuple(g for r, g in rows for _ in range(len(r)))
             out = GRURollout.apply(inputs, given, keep, DECODER, c.bf16, self.w_g, self.b_g,

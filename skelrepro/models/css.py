@@ -23,6 +23,7 @@ The official code's two slips are reproduced by default (variant ``css``) and fi
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import torch
@@ -60,6 +61,17 @@ VARIANTS: dict[str, CSSConfig] = {
     "css_fixed": CSSConfig(faithful=False),
     "css_no_gan": CSSConfig(gan=0.0),  # reconstruction only (ours): ~2.5x cheaper on CPU
 }
+
+
+@contextmanager
+def denormals_flushed():
+    """Denormal floats read as zero while it runs (torch's process-wide flag, set back after):
+    CSS's updates meet many of them, and ran 3-4x slower on CPU without it."""
+    torch.set_flush_denormal(True)
+    try:
+        yield
+    finally:
+        torch.set_flush_denormal(False)
 
 
 def _tf_padding(size: int, kernel: int, padding: str) -> tuple[int, int]:
@@ -214,14 +226,11 @@ class CSS(Forecaster):
     def train_step(self, draw, t_out: int, optimizer: torch.optim.Optimizer,
                    generator: torch.Generator | None) -> torch.Tensor:
         """One official iteration: a discriminator step on one batch, then a generator step
-        on a fresh one (``draw()`` -> (windows, action names)). Returns the generator's loss.
-        Denormals are flushed while it runs: without that CSS ran 3-4x slower on CPU."""
-        torch.set_flush_denormal(True)
-        try:
+        on a fresh one (``draw()`` -> (windows, action names)), denormals flushed. Returns
+        the generator's loss."""
+        with denormals_flushed():
             d_loss = self.d_step(*self._batch(draw), optimizer, generator) if self.config.gan else None
             rec, adv = self.g_step(*self._batch(draw), optimizer, generator)
-        finally:
-            torch.set_flush_denormal(False)
         self.terms = {"mse": rec, "adversarial": adv, **({"discriminator": d_loss} if d_loss is not None else {})}
         return rec + self.config.gan * adv
 

@@ -87,11 +87,11 @@ class RRNN(Forecaster):
         return self.rollout(observed, t_out)[..., : self.dim]
 
     def loss(self, window: torch.Tensor, t_out: int, generator: torch.Generator | None = None,
-             fast: bool = True) -> torch.Tensor:
+             hand_written: bool = True) -> torch.Tensor:
         """MSE of the free-running prediction of the last ``t_out`` frames of (B, S + t_out,
         dim) windows, the action code included (no dropout: ``generator`` is unused)."""
         target = self._with_code(window[:, -t_out:])
-        if not fast:
+        if not hand_written:
             return F.mse_loss(self.rollout(window[:, :-t_out], t_out), target)
         inputs = self._with_code(window[:, :-1])  # the observed frames, then anything
         s = window.shape[1] - t_out

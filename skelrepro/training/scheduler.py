@@ -24,7 +24,8 @@ from skelrepro.training.stacked import train_group
 
 
 def set_threads(n: int = 1) -> None:
-    """One torch thread by default: two collapse on a busy 2-core machine (TOOLING §5.3)."""
+    """One torch thread by default: each worker is one process, and two threads per process
+    collapse on a busy 2-core machine."""
     torch.set_num_threads(n)
 
 

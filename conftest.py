@@ -1,0 +1,28 @@
+"""The whole suite's setting (tests/ and the notebooks nbval runs).
+
+It never reads the user's run cache: SKELREPRO_CACHE points at a fresh temporary folder
+for the whole session (the notebooks' kernels and the runner's inherit it), so a warm
+cache cannot hide a cold-start failure. Tiers: ``pytest -m "not slow and not notebook"``
+is the unit tier (about two minutes); CI runs everything.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+
+import pytest
+
+_CACHE = tempfile.mkdtemp(prefix="skelrepro-test-cache-")
+os.environ["SKELREPRO_CACHE"] = _CACHE
+
+
+def pytest_sessionfinish(session, exitstatus):
+    shutil.rmtree(_CACHE, ignore_errors=True)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Every notebook cell nbval collects is of the ``notebook`` tier."""
+    for item in items:
+        if item.path.suffix == ".ipynb":
+            item.add_marker(pytest.mark.notebook)
