@@ -9,4 +9,4 @@ dependencies:
   - pip:
       - --extra-index-url https://download.pytorch.org/whl/cpu
       - torch==2.13.0  # keep equal to constraints-cpu.txt
-      - -e .[test]
+      - -e .[test,cluster]

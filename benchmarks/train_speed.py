@@ -4,6 +4,8 @@
     python benchmarks/train_speed.py --family crnn [--t-out 10]
     python benchmarks/train_speed.py --family rrnn [--t-out 10]
     python benchmarks/train_speed.py --family css
+    python benchmarks/train_speed.py --save   # every family's library step at T = 10 and 25,
+                                              # written as the speeds `train --plan` reads
 
 Compares (1 torch thread, batch 16, code widths 128-256-128, long-term rollout):
   naive      a textbook port (five nn.Sequential branches, autograd, torch.optim.SGD),
@@ -25,13 +27,18 @@ on its own batch, 25 predicted frames; ``--t-out`` is ignored):
   denormals  the GAN iteration with denormal floats kept (torch's default);
   gan        the library's step (``train_step``: denormals flushed while it runs);
   no_gan     the reconstruction-only variant ``css_no_gan`` (no discriminator update).
+Merging (``--save`` only): one iteration of the Merging network over its two frozen
+upstream models (a spatial SkelNet and a C-RNN, both predicting every batch).
 The machine is noisy: the cases are interleaved round-robin and the median is reported.
 """
 from __future__ import annotations
 
 import argparse
+import json
+import platform
 import statistics
 import time
+from pathlib import Path
 
 import torch
 from torch import nn
@@ -45,7 +52,11 @@ from skelrepro.models.rrnn import VARIANTS as RRNN_VARIANTS
 from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
 from skelrepro.data.parts import get_partition
 from skelrepro.training.runs import TrainConfig
+from skelrepro.experiments.cost import SPEEDS
+from skelrepro.models.merging import VARIANTS as MERGING_VARIANTS
+from skelrepro.models.merging import Merging
 from skelrepro.training.scheduler import set_threads
+from skelrepro.training.snapshots import forecast
 
 
 class NaiveSkelNet(nn.Module):
@@ -141,27 +152,79 @@ def css_cases(t: int, b: int) -> dict:
     return cases
 
 
+def merging_cases(t: int, b: int) -> dict:
+    upstream = (forecast(StackedSkelNet(VARIANTS["long_prior"], "h36m", 1, [torch.Generator().manual_seed(0)])),
+                forecast(CRNN(CRNN_VARIANTS["crnn"], 54, torch.Generator().manual_seed(1))))
+    model = Merging(MERGING_VARIANTS["merging"], t, 54, torch.Generator().manual_seed(2), upstream)
+    opt, _ = model.configure_optimizer()
+    draw = lambda: (torch.randn(b, 10 + t, 54), [])  # noqa: E731
+    return {"library": (1, lambda: model.train_step(draw, t, opt, None))}
+
+
+# the case that is the library's own training step, per family
+LIBRARY = {"skelnet": (skelnet_cases, "K=15"), "crnn": (crnn_cases, "lockstep"),
+           "rrnn": (rrnn_cases, "library"), "css": (css_cases, "gan"),
+           "merging": (merging_cases, "library")}
+
+
+def measure(cases: dict, seconds: float, rounds: int) -> tuple[dict, dict]:
+    samples = {name: [] for name in cases}
+    for _ in range(rounds):
+        for name, (k, fn) in cases.items():
+            fn()  # warm-up
+            n, start = 0, time.perf_counter()
+            while time.perf_counter() - start < seconds:
+                fn()
+                n += 1
+            samples[name].append((time.perf_counter() - start) / n * 1000 / k)
+    return {name: statistics.median(v) for name, v in samples.items()}, samples
+
+
+def cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def save_speeds(seconds: float, rounds: int, note: str) -> None:
+    """Every family's library step at T = 10 and 25 (CSS predicts 25 frames whatever the
+    horizon), one thread, batch 16: the speeds ``train --plan`` estimates core-hours from."""
+    ms = {}
+    for family, (cases_of, name) in LIBRARY.items():
+        for t in (10, 25):
+            cases = cases_of(t, 16)
+            med, _ = measure({name: cases[name]}, seconds, rounds)
+            ms.setdefault(family, {})[str(t)] = round(med[name], 2)
+            print(f"{family} T={t}: {med[name]:.2f} ms per model-iteration", flush=True)
+    flags = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else ""
+    machine = {"cpu": cpu_name(), "amx": " amx_bf16 " in flags, "torch": torch.__version__,
+               "threads": 1, "note": note}
+    SPEEDS.write_text(json.dumps({"machine": machine, "measured": time.strftime("%Y-%m-%d"),
+                                  "ms_per_model_iteration": ms}, indent=2) + "\n")
+    print(f"wrote {SPEEDS}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--t-out", type=int, default=25)
     parser.add_argument("--seconds", type=float, default=5.0, help="per case and round")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--family", choices=("skelnet", "crnn", "rrnn", "css"), default="skelnet")
+    parser.add_argument("--save", action="store_true", help=save_speeds.__doc__.split(":")[0])
+    parser.add_argument("--note", default="", help="with --save: how the machine was loaded")
     args = parser.parse_args()
     set_threads(1)
+    if args.save:
+        save_speeds(args.seconds, args.rounds, args.note)
+        return
     t, b = args.t_out, 16
     cases = {"skelnet": skelnet_cases, "crnn": crnn_cases, "rrnn": rrnn_cases,
              "css": css_cases}[args.family](t, b)
-    samples = {name: [] for name in cases}
-    for _ in range(args.rounds):
-        for name, (k, fn) in cases.items():
-            fn()  # warm-up
-            n, start = 0, time.perf_counter()
-            while time.perf_counter() - start < args.seconds:
-                fn()
-                n += 1
-            samples[name].append((time.perf_counter() - start) / n * 1000 / k)
-    med = {name: statistics.median(v) for name, v in samples.items()}
+    med, samples = measure(cases, args.seconds, args.rounds)
     print(f"{args.family}, T_out={t}, batch {b}, 1 thread, median of {args.rounds} interleaved rounds")
     for name, ms in med.items():
         print(f"  {name:>8}: {ms:7.2f} ms per model-iteration   (rounds: "

@@ -1,7 +1,8 @@
-"""Command line: ``python -m skelrepro {data check|data synth|train} ...``."""
+"""Command line: ``python -m skelrepro {data check|data synth|train [--plan]} ...``."""
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -10,7 +11,24 @@ from skelrepro.data.io import DataError
 from skelrepro.data.manifest import data_id
 from skelrepro.data.synthetic import write_synthetic
 from skelrepro.experiments.context import context
+from skelrepro.experiments.cost import cost_table, load_speeds
 from skelrepro.experiments.plan import JOBS, TABLES
+from skelrepro.training.executors import executor
+
+
+def print_plan(ctx, tables: list[str], fmt: str) -> None:
+    speeds = load_speeds()
+    table = cost_table(ctx.jobs_for(*tables), ctx.data_id, speeds)
+    if fmt == "csv":
+        print(table.to_csv(index=False), end="")
+    elif fmt == "json":
+        print(json.dumps({"profile": ctx.profile.name, "data_id": ctx.data_id,
+                          "speeds": {"machine": speeds.machine, "measured": speeds.measured},
+                          "tables": table.to_dict(orient="records")}, indent=2))
+    else:
+        print(f"{ctx.profile.name} profile on {ctx.data_label} ({ctx.data_id}); core-hours at the "
+              f"speeds measured on {speeds.label()} (one thread per run):")
+        print(table.to_string(index=False))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -29,8 +47,16 @@ def main(argv: list[str] | None = None) -> int:
                        help="the jobs to train (default: all): " + "; ".join(
                            f"{name} (notebook {spec.notebook})" for name, spec in JOBS.items()))
     train.add_argument("--data", required=True)
-    train.add_argument("--jobs", type=int, default=2)
+    train.add_argument("--jobs", type=int, default=2, help="local processes (one thread each)")
     train.add_argument("--device", default="cpu")
+    train.add_argument("--plan", action="store_true",
+                       help="train nothing: print per table the runs, the iterations still to "
+                            "train and the estimated core-hours")
+    train.add_argument("--format", choices=("text", "csv", "json"), default="text",
+                       help="with --plan: how to print it")
+    train.add_argument("--executor", choices=("local", "dask"), default="local",
+                       help="where the tasks run: this machine's processes, or a Dask cluster")
+    train.add_argument("--scheduler", help="with --executor dask: the scheduler's address")
     args = parser.parse_args(argv)
     try:
         if args.command == "data" and args.data_command == "check":
@@ -44,7 +70,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "train":
             ctx = context(args.profile, str(Path(args.data).resolve()), device=args.device,
                           jobs=args.jobs)
-            ctx.train(*args.tables, progress=True)
+            if args.plan:
+                print_plan(ctx, args.tables, args.format)
+                return 0
+            ctx.train(*args.tables, progress=True,
+                      executor=executor(args.executor, args.jobs, args.scheduler))
             return 0
     except (DataError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -147,7 +147,7 @@ def test_pool_workers_end_when_their_parent_is_killed(tmp_path):
         import os, sys, time
         from concurrent.futures import ProcessPoolExecutor
         from multiprocessing import get_context
-        from skelrepro.training.scheduler import watch_parent
+        from skelrepro.training.executors import watch_parent
         if __name__ == "__main__":
             pool = ProcessPoolExecutor(1, mp_context=get_context("spawn"),
                                        initializer=watch_parent, initargs=(os.getpid(), 0.1))

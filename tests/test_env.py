@@ -16,7 +16,7 @@ def test_environment_agrees_with_pip():
     python = next(d for d in env["dependencies"] if isinstance(d, str) and d.startswith("python="))
     assert python == "python=" + pyproject["project"]["requires-python"].lstrip(">=")
     pip = next(d["pip"] for d in env["dependencies"] if isinstance(d, dict))
-    assert pin[0] in pip and "-e .[test]" in pip
+    assert pin[0] in pip and "-e .[test,cluster]" in pip
 
 
 def _version(text: str) -> tuple[int, ...]:

@@ -22,6 +22,7 @@ from skelrepro.experiments.profiles import Profile, get_profile
 from skelrepro.training.runs import RunConfig, cache_root
 from skelrepro.reporting.provenance import REPO, display_path, provenance, repo_path
 from skelrepro.reporting.tables import wide, write_table
+from skelrepro.training.executors import DaskCluster, LocalPool
 from skelrepro.training.scheduler import set_threads, train_runs
 
 @dataclass(frozen=True)
@@ -48,10 +49,12 @@ class Context:
     def jobs_for(self, *tables: str) -> list[Job]:
         return jobs(tables, self.avail, self.profile, cmu_per_action_actions(self.root, self.avail))
 
-    def train(self, *tables: str, progress: bool = False) -> Trained:
+    def train(self, *tables: str, progress: bool = False,
+              executor: LocalPool | DaskCluster | None = None) -> Trained:
         """Train (or find in the cache) every run ``tables`` need, and say how many; returns
         the jobs (their budgets are the ones the tables report). Jobs of one budget train
-        together, so the workers are better packed."""
+        together, so the workers are better packed. ``executor``: where the tasks run
+        (default: ``self.jobs`` local processes)."""
         planned = self.jobs_for(*tables)
         merged: dict = {}
         # runs that read other runs' snapshots (the Merging network) train after all others
@@ -60,7 +63,8 @@ class Context:
             merged.setdefault(key, {}).update(dict.fromkeys(job.runs))
         for (_, iterations, snapshots), runs in merged.items():
             train_runs(list(runs), self.root, self.data_id, iterations, snapshots,
-                       device=self.device, jobs=self.jobs, progress=progress)
+                       device=self.device, progress=progress,
+                       executor=executor or LocalPool(self.jobs))
             print(f"{', '.join(tables)}: {len(runs)} runs at {iterations:,} iterations, "
                   "trained or found in the cache", flush=True)
         return Trained(tuple(planned))

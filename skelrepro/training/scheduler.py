@@ -1,22 +1,20 @@
 """Training many runs at once: deterministic, resumable, shared between processes.
 
 SkelNet runs of one shape are stacked into groups (:mod:`skelrepro.training.stacked`);
-runs of every other family are one task each (:mod:`skelrepro.training.loop`). Groups are
-packed onto ``jobs`` worker processes, and each run is locked while it trains, so two
-``train`` processes can share one cache.
+runs of every other family are one task each (:mod:`skelrepro.training.loop`). The tasks
+are packed onto the workers of an executor (:mod:`skelrepro.training.executors`: local
+processes or a Dask cluster), and each run is locked while it trains, so two ``train``
+processes, or two workers, can share one cache.
 """
 from __future__ import annotations
 
-import os
-import threading
-import time
-from concurrent.futures import ProcessPoolExecutor
 from contextlib import ExitStack
-from multiprocessing import get_context
 from pathlib import Path
+
 import torch
 
 from skelrepro.models.registry import get_family
+from skelrepro.training.executors import DaskCluster, LocalPool
 from skelrepro.training.loop import train_run
 from skelrepro.training.checkpoints import resume_iteration, run_lock
 from skelrepro.training.runs import RunConfig, cache_root, run_dir, snapshot_path
@@ -73,23 +71,12 @@ def _makespan(groups: list[list[RunConfig]], jobs: int) -> int:
     return max(load)
 
 
-def watch_parent(parent: int, every: float = 2.0) -> None:
-    """Pool initializer: end this worker when its parent dies. A spawned worker would
-    otherwise outlive a killed ``train`` and go on training, unseen (saves are atomic, so
-    stopping it at any point leaves no half-written file)."""
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(every)
-        os._exit(1)
-    threading.Thread(target=watch, daemon=True).start()
-
-
 def _worker(args) -> bool:
     """Train one planned group if this process gets the lock of each of its runs (runs
     finished elsewhere meanwhile are dropped). False: a run was taken by another process,
     or a stacked run moved since the plan; the caller plans again."""
     set_threads(1)
-    runs, root, data_id, iterations, snapshots, cache, device, progress, starts = args
+    runs, root, data_id, iterations, snapshots, cache, device, progress, starts, every = args
     with ExitStack() as held:
         if not all(held.enter_context(run_lock(r, data_id, cache)) for r in runs):
             return False
@@ -99,12 +86,12 @@ def _worker(args) -> bool:
         if not get_family(runs[0].family).stacked:
             (run,) = runs
             train_run(run, root, data_id, iterations, snapshots, cache, device,
-                             progress=progress)
+                      checkpoint_every=every, progress=progress)
         elif any(resume_iteration(r, data_id, cache) != starts[r] for r in runs):
             return False
         else:
             train_group(runs, root, data_id, iterations, snapshots, cache, device,
-                        progress=progress)
+                        checkpoint_every=every, progress=progress)
     return True
 
 
@@ -118,15 +105,18 @@ def train_runs(
     device: str = "cpu",
     jobs: int = 1,
     progress: bool = True,
+    executor: LocalPool | DaskCluster | None = None,
+    checkpoint_every: int = 1000,
 ) -> None:
     """Train every run that has no snapshot at ``iterations`` yet (others are reused).
 
-    ``jobs`` > 1 runs groups in that many processes with one torch thread each. Each run is
-    locked while it trains, from the moment its task starts: a second ``train`` sharing the
-    cache trains the runs this one has not reached, then waits for the rest and reuses what
-    they became.
+    The tasks run on ``executor``: by default ``jobs`` local processes with one torch thread
+    each (executors.py). Each run is locked while it trains, from the moment its task
+    starts: a second ``train`` sharing the cache trains the runs this one has not reached,
+    then waits for the rest and reuses what they became.
     """
     cache = cache or cache_root()
+    executor = executor or LocalPool(jobs)
 
     def pending() -> list[RunConfig]:
         return [r for r in runs if not snapshot_path(r, data_id, iterations, cache).exists()]
@@ -134,7 +124,7 @@ def train_runs(
     while todo := pending():
         free = [r for r in todo if _unlocked(r, data_id, cache)]
         if not free or not _train_free(free, root, data_id, iterations, snapshots, cache,
-                                        device, jobs, progress):
+                                        device, executor, progress, checkpoint_every):
             # another process holds what is left: wait for one of its runs, then look again
             waiting = next((r for r in todo if r not in free), todo[0])
             print(f"waiting for another process training {waiting.label()}", flush=True)
@@ -148,8 +138,8 @@ def _unlocked(run: RunConfig, data_id: str, cache: Path) -> bool:
 
 
 def _train_free(todo: list[RunConfig], root, data_id: str, iterations: int,
-                snapshots: tuple[int, ...], cache: Path, device: str, jobs: int,
-                progress: bool) -> bool:
+                snapshots: tuple[int, ...], cache: Path, device: str,
+                executor: LocalPool | DaskCluster, progress: bool, every: int) -> bool:
     """Plan and train ``todo`` (runs no other process held a moment ago); each task locks
     its runs as it starts. Returns whether any task trained."""
     starts = {r: resume_iteration(r, data_id, cache) for r in todo}
@@ -162,11 +152,8 @@ def _train_free(todo: list[RunConfig], root, data_id: str, iterations: int,
     stacked = [r for r in todo if get_family(r.family).stacked]
     # generic-loop runs first: one big model each, the longest tasks
     groups = [[r] for r in todo if not get_family(r.family).stacked]
-    groups += plan_groups(stacked, jobs, starts) if stacked else []
-    tasks = [(g, str(root), data_id, iterations, snapshots, cache, device, progress, starts)
+    groups += plan_groups(stacked, executor.workers(), starts) if stacked else []
+    tasks = [(g, str(root), data_id, iterations, snapshots, cache, device, progress, starts, every)
              for g in groups]
-    if jobs <= 1 or len(groups) == 1:
-        return any([_worker(t) for t in tasks])
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
-                             initializer=watch_parent, initargs=(os.getpid(),)) as pool:
+    with executor.open(len(tasks)) as pool:
         return any(list(pool.map(_worker, tasks)))  # list: every task's error surfaces
