@@ -89,3 +89,10 @@ def _row(table: str, families: list[str], work: list[tuple[RunConfig, int]], dat
     return {"table": table, "families": ", ".join(families), "runs": len(work),
             "iterations": sum(b for _, b in work), "to train": sum(n for _, n in left),
             "core-hours": round(sum(n * speeds.of(run) for run, n in left) / 3.6e6, 2)}
+
+
+def scaled(speeds: Speeds, ratio: dict[str, float], label: str) -> Speeds:
+    """``speeds`` with each family's times multiplied by ``ratio[family]`` (another device's
+    time over this CPU's, measured side by side): the same estimate for that device."""
+    ms = {f: {t: v * ratio.get(f, 1.0) for t, v in by_t.items()} for f, by_t in speeds.ms.items()}
+    return Speeds({**speeds.machine, "cpu": label, "amx": False}, speeds.measured, ms)

@@ -66,7 +66,7 @@ def resume_iteration(run: RunConfig, data_id: str, cache: Path | None = None) ->
     if not path.exists():
         return 0
     try:
-        return int(load_checked(path, "checkpoint", run, ("iteration",))["iteration"])
+        return int(load_checked(path, "checkpoint", run, ("iteration",), map_location="cpu")["iteration"])
     except DamagedFile:
         return 0
 
@@ -129,7 +129,8 @@ class RunFiles:
         state = None
         if self.checkpoint.exists():
             try:
-                state = load_checked(self.checkpoint, "checkpoint", self.run, ("iteration", "state", "log"))
+                state = load_checked(self.checkpoint, "checkpoint", self.run,
+                                     ("iteration", "state", "log"), map_location="cpu")
             except DamagedFile as exc:
                 aside = self.checkpoint.with_name("checkpoint.pt.damaged")
                 os.replace(self.checkpoint, aside)

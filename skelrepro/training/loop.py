@@ -63,10 +63,14 @@ def train_run(run: RunConfig, root: str | Path, data_id: str, iterations: int,
         start = int(ckpt["iteration"])
 
     def draw() -> tuple[torch.Tensor, list[str]]:
-        windows, actions = sampler.labelled_batch(run.train.batch_size)
+        if device == "cpu":
+            windows, actions = sampler.labelled_batch(run.train.batch_size)
+        else:  # gathered where the model is, from the same draws
+            windows, actions = sampler.labelled_batch_on(run.train.batch_size, device)
         if run.noise_std:  # on the observed frames, as SkelNet's trainer: targets stay clean
             seen = windows[:, : run.model.observed]
-            seen += noise.normal(0.0, run.noise_std, seen.shape)
+            more = noise.normal(0.0, run.noise_std, tuple(seen.shape))
+            seen += more if device == "cpu" else torch.as_tensor(more, device=device)
         return torch.as_tensor(windows, dtype=torch.float32, device=device), actions
 
     model.train()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import torch
 
 from skelrepro.data.dataset import MotionData
 from skelrepro.data.io import DataError
@@ -34,6 +35,7 @@ class TrainSampler:
             data.normalize(extra[k]) for k in kept]
         self.actions = [k[1] for k in self.ids] + [k[0][1] for k in kept]
         self.rng = np.random.RandomState(seed)
+        self._on: dict = {}  # device -> every sequence there, end to end, and their offsets
 
     def batch(self, size: int) -> np.ndarray:
         """(size, source_len + t_out, dim) normalized windows."""
@@ -41,14 +43,29 @@ class TrainSampler:
 
     def labelled_batch(self, size: int) -> tuple[np.ndarray, list[str]]:
         """The windows of ``batch`` and the action of each (a conditional model's label)."""
+        keys, starts = self._draw(size)
+        length = self.source_len + self.t_out
+        out = [self.seqs[k][v : v + length] for k, v in zip(keys, starts)]
+        return np.stack(out), [self.actions[k] for k in keys]
+
+    def labelled_batch_on(self, size: int, device: str) -> tuple[torch.Tensor, list[str]]:
+        """The same windows gathered on ``device`` (float64, as the numpy ones), from the
+        same draws: an accelerator copies no batch from the host."""
+        keys, starts = self._draw(size)
+        if device not in self._on:
+            flat = torch.as_tensor(np.concatenate(self.seqs), dtype=torch.float64, device=device)
+            offsets = torch.as_tensor(np.cumsum([0] + [len(q) for q in self.seqs[:-1]]), device=device)
+            self._on[device] = flat, offsets
+        flat, offsets = self._on[device]
+        first = offsets[torch.as_tensor(keys, device=device)] + torch.as_tensor(starts, device=device)
+        rows = first[:, None] + torch.arange(self.source_len + self.t_out, device=device)
+        return flat[rows], [self.actions[k] for k in keys]
+
+    def _draw(self, size: int) -> tuple[np.ndarray, list[int]]:
+        """A batch's sequences and start frames, drawn in the reference code's order."""
         length = self.source_len + self.t_out
         keys = self.rng.randint(0, len(self.seqs), size)
-        out = []
-        for k in keys:
-            seq = self.seqs[k]
-            start = self.rng.randint(self.low, len(seq) - length)
-            out.append(seq[start : start + length])
-        return np.stack(out), [self.actions[k] for k in keys]
+        return keys, [self.rng.randint(self.low, len(self.seqs[k]) - length) for k in keys]
 
     def state(self) -> dict:
         return {"rng": self.rng.get_state()}

@@ -28,15 +28,18 @@ def set_threads(n: int = 1) -> None:
 
 
 def plan_groups(runs: list[RunConfig], jobs: int,
-                starts: dict[RunConfig, int] | None = None) -> list[list[RunConfig]]:
+                starts: dict[RunConfig, int] | None = None, device: str = "cpu") -> list[list[RunConfig]]:
     """Stack runs of one shape that resume from the same iteration (``starts``, default 0);
     split big groups while that shortens the schedule on ``jobs`` workers (longest group
-    first, each to the least loaded worker)."""
+    first, each to the least loaded worker). On an accelerator every run of a shape is one
+    stack: the bigger the batched model, the better it is used."""
     starts = starts or {}
     by_shape: dict = {}
     for r in runs:
         key = (r.dataset, r.model, r.t_out, r.train, starts.get(r, 0))
         by_shape.setdefault(key, []).append(r)
+    if device != "cpu":
+        return sorted(by_shape.values(), key=_cost, reverse=True)
     groups = [chunk for g in by_shape.values() for chunk in _chunks(g)]
     groups = sorted(groups, key=_cost, reverse=True)
     while jobs > 1 and len(groups[0]) > 1:
@@ -152,7 +155,7 @@ def _train_free(todo: list[RunConfig], root, data_id: str, iterations: int,
     stacked = [r for r in todo if get_family(r.family).stacked]
     # generic-loop runs first: one big model each, the longest tasks
     groups = [[r] for r in todo if not get_family(r.family).stacked]
-    groups += plan_groups(stacked, executor.workers(), starts) if stacked else []
+    groups += plan_groups(stacked, executor.workers(), starts, device) if stacked else []
     tasks = [(g, str(root), data_id, iterations, snapshots, cache, device, progress, starts, every)
              for g in groups]
     with executor.open(len(tasks)) as pool:

@@ -67,11 +67,16 @@ def train_group(
     def draw() -> torch.Tensor:
         """(K, B, S + T, D): each run's own batch, noise on its observed frames at its own
         level (targets stay clean)."""
-        batch = np.stack([m.sampler.batch(first.train.batch_size) for m in members])
+        size = first.train.batch_size
+        if device == "cpu":
+            batch = np.stack([m.sampler.batch(size) for m in members])
+        else:  # gathered where the model is, from the same draws
+            batch = torch.stack([m.sampler.labelled_batch_on(size, device)[0] for m in members])
         for i, m in enumerate(members):
             if m.run.noise_std:
                 seen = batch[i, :, :SOURCE_LEN]
-                seen += m.noise_rng.normal(0.0, m.run.noise_std, seen.shape)
+                noise = m.noise_rng.normal(0.0, m.run.noise_std, tuple(seen.shape))
+                seen += noise if device == "cpu" else torch.as_tensor(noise, device=device)
         return torch.as_tensor(batch, dtype=torch.float32, device=device)
 
     optimizer = model.configure_optimizer(first.train)
