@@ -11,10 +11,10 @@ import time
 
 import numpy as np
 
-from skelrepro.experiments import evaldata as ex
-from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.eval.metrics import FLOAT32_EPS, euler_errors, expmap_to_rotmat
 from skelrepro.eval.protocol import SOURCE_LEN, test_windows, window_frames
+from skelrepro.experiments import evaldata as ex
+from skelrepro.models.zero_velocity import zero_velocity
 
 
 def matrix_form(r: np.ndarray) -> np.ndarray:

@@ -43,18 +43,18 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from skelrepro.data.parts import get_partition
+from skelrepro.experiments.cost import SPEEDS
 from skelrepro.models.crnn import CRNN
 from skelrepro.models.crnn import VARIANTS as CRNN_VARIANTS
 from skelrepro.models.css import CSS, PADDING
 from skelrepro.models.css import VARIANTS as CSS_VARIANTS
+from skelrepro.models.merging import VARIANTS as MERGING_VARIANTS
+from skelrepro.models.merging import Merging
 from skelrepro.models.rrnn import RRNN
 from skelrepro.models.rrnn import VARIANTS as RRNN_VARIANTS
 from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
-from skelrepro.data.parts import get_partition
 from skelrepro.training.runs import TrainConfig
-from skelrepro.experiments.cost import SPEEDS
-from skelrepro.models.merging import VARIANTS as MERGING_VARIANTS
-from skelrepro.models.merging import Merging
 from skelrepro.training.scheduler import set_threads
 from skelrepro.training.snapshots import forecast
 

@@ -16,8 +16,8 @@ import sys
 import time
 from pathlib import Path
 
-from skelrepro.experiments.context import context
 from skelrepro.data.io import DataError
+from skelrepro.experiments.context import context
 from skelrepro.reporting.provenance import REPO, display_path
 
 NOTEBOOKS = REPO / "notebooks"

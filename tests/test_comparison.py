@@ -1,7 +1,7 @@
 """The baselines' evaluation: a 25-frame model's short-term rows are its first frames."""
 import numpy as np
 
-from skelrepro.experiments.baselines import _first_frames
+from skelrepro.experiments.baselines import first_frames
 
 
 def test_shorter_horizons_are_read_from_one_rollout():
@@ -11,7 +11,7 @@ def test_shorter_horizons_are_read_from_one_rollout():
         calls.append(t_out)
         return np.cumsum(np.repeat(observed[:, -1:], t_out, axis=1), axis=1)
 
-    f = _first_frames(predict, 25)
+    f = first_frames(predict, 25)
     obs = np.random.default_rng(0).normal(size=(3, 50, 4))
     short, long = f(obs, 10), f(obs, 25)
     assert calls == [25]  # one rollout for both horizons of the same windows

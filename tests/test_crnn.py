@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from skelrepro.models.crnn import CRNN, VARIANTS, CRNNConfig, parameter_count, tf_gru_cell
+from skelrepro.training.runs import RunConfig
 
 SMALL = CRNNConfig(hidden=16, projection=12, fc=8)
 
@@ -102,7 +103,6 @@ def test_lockstep_backward_matches_autograd(alpha, beta, same_gradients):
 def test_bf16_matmuls_stay_close_to_fp32_and_keep_run_keys(close_in_bf16):
     """crnn_bf16: the same loss and gradients up to bfloat16 rounding (fp32 master weights);
     the new field leaves every fp32 run's key as it was."""
-    from skelrepro.training.runs import RunConfig
     window = torch.randn(16, 10 + 10, 54, generator=torch.Generator().manual_seed(6))
     close_in_bf16(lambda bf16: CRNN(CRNNConfig(hidden=256, projection=256, fc=128, bf16=bf16), 54,
                                     torch.Generator().manual_seed(5)).train(),

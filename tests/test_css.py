@@ -10,13 +10,12 @@ import pandas as pd
 import pytest
 import torch
 
-from skelrepro.experiments import evaldata as ex
 from skelrepro.data.manifest import data_id
 from skelrepro.data.specs import get_spec
-from skelrepro.training.loop import train_run
+from skelrepro.experiments import evaldata as ex
 from skelrepro.models.css import CSS, PADDING, VARIANTS, part_counts
+from skelrepro.training.loop import train_run
 from skelrepro.training.runs import POOLED, RunConfig, snapshot_path
-
 
 # Fewer filters and a smaller code: the same graph and updates at a fraction of the cost
 NARROW = dict(filters=2, d_filters=2, code=16)

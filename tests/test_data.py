@@ -9,8 +9,10 @@ from skelrepro.data.check import check_folder
 from skelrepro.data.dataset import load, load_sequence
 from skelrepro.data.io import DataError
 from skelrepro.data.manifest import data_id
+from skelrepro.data.parts import get_partition
 from skelrepro.data.specs import CMU, H36M
 from skelrepro.data.synthetic import write_synthetic
+from skelrepro.experiments.evaldata import available
 
 
 @pytest.mark.parametrize("spec,dim", [(H36M, 54), (CMU, 70)])
@@ -108,7 +110,6 @@ def test_synthetic_is_deterministic_and_atomic(tmp_path, synthetic_root):
 
 def test_synthetic_motion_differs_by_part(synthetic_root):
     """Walking moves the legs most, eating the right arm: the per-part structure is real."""
-    from skelrepro.data.parts import get_partition
     part = get_partition("h36m", "five")
     spread = {}
     for action in ("walking", "eating"):
@@ -130,7 +131,6 @@ def test_real_data_used_dims(real_root):
 def test_check_refuses_what_the_notebooks_would(synthetic_copy, capsys):
     """A too-short test file makes its action not evaluable, with the reason, before any
     notebook tries its windows; differing .txt/.txt.gz copies are an error naming both."""
-    from skelrepro.experiments.evaldata import available
     short = synthetic_copy / "h3.6m/dataset/S5/eating_2.txt.gz"
     rows = gzip.decompress(short.read_bytes()).decode().splitlines()[:300]  # 150 frames at 25 fps
     short.write_bytes(gzip.compress(("\n".join(rows) + "\n").encode()))

@@ -12,9 +12,8 @@ import pytest
 import torch
 
 from skelrepro.data.manifest import data_id
-from skelrepro.training.runs import RunConfig, snapshot_path
+from skelrepro.training.runs import RunConfig, load_for_run, snapshot_path
 from skelrepro.training.sampler import TrainSampler
-from skelrepro.training.runs import load_for_run
 from skelrepro.training.scheduler import plan_groups, train_runs
 
 REPO = Path(__file__).resolve().parents[1]

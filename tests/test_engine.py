@@ -15,14 +15,17 @@ import pandas as pd
 import pytest
 import torch
 
-from skelrepro.experiments import evaldata as ex
-from skelrepro.training import snapshots
-from skelrepro.training.checkpoints import resume_iteration
 from skelrepro.data.io import DataError
 from skelrepro.data.manifest import data_id
-from skelrepro.training.loop import train_run
+from skelrepro.experiments import evaldata as ex
 from skelrepro.models import crnn
-from skelrepro.training.runs import RunConfig, TrainConfig, Upstream, run_seed, snapshot_path
+from skelrepro.models.rrnn import RRNN
+from skelrepro.training import snapshots
+from skelrepro.training.checkpoints import resume_iteration
+from skelrepro.training.loop import train_run
+from skelrepro.training.runs import (RunConfig, TrainConfig, Upstream, load_for_run, run_seed,
+                                     snapshot_path)
+from skelrepro.training.sampler import TrainSampler
 from skelrepro.training.scheduler import train_runs
 
 CRNN_RUN = RunConfig("h36m", "walking", 10, family="crnn", variant="crnn")
@@ -187,9 +190,6 @@ def test_an_rrnn_run_trains_and_predicts_through_the_seam(synthetic_root, tmp_pa
 def test_engine_runs_train_on_noisy_observed_frames_and_clean_targets(synthetic_root, tmp_path, monkeypatch):
     """Table 4's noise for every engine family: the observed frames of each training window
     get N(0, std) from the run's own stream (checkpointed), the targets stay clean."""
-    from skelrepro.models.rrnn import RRNN
-    from skelrepro.training.sampler import TrainSampler
-    from skelrepro.training.runs import load_for_run
     did = data_id(synthetic_root)
     run = RunConfig("h36m", "walking", 10, family="rrnn", variant="rrnn", noise_std=0.5)
     seen = []

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from skelrepro.experiments.evaldata import available
 from skelrepro.eval.gait import autocorrelation_period, frame_rate_table
+from skelrepro.experiments.evaldata import available
 
 
 @pytest.mark.parametrize("period", [9, 17, 33])

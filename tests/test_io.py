@@ -4,7 +4,7 @@ import gzip
 import numpy as np
 import pytest
 
-from skelrepro.data.io import DataError, read_motion_file
+from skelrepro.data.io import DataError, find_motion_file, read_motion_file
 
 ROW = ",".join(["0.5"] * 5)
 
@@ -74,7 +74,6 @@ def test_values_no_motion_file_holds(tmp_path, row, message):
 
 
 def test_plain_and_gzip_copies_of_one_sequence(tmp_path):
-    from skelrepro.data.io import find_motion_file
     text = f"{ROW}\n{ROW}\n"
     write(tmp_path / "walking_1.txt", text)
     write(tmp_path / "walking_1.txt.gz", text, gz=True)

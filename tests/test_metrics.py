@@ -3,12 +3,12 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.data.dataset import load
 from skelrepro.data.specs import CMU, H36M
 from skelrepro.eval.evaluation import evaluate
 from skelrepro.eval.metrics import (euler_errors, expmap_to_euler, expmap_to_rotmat,
-    rotmat_to_euler, summarize, table_aggregate)
+                                    rotmat_to_euler, summarize, table_aggregate)
+from skelrepro.models.zero_velocity import zero_velocity
 
 rng = np.random.RandomState(0)
 

@@ -8,7 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from skelrepro.models.nearest import Choice, TooFewCandidates, choose, nearest_neighbour
+from skelrepro.models.nearest import (GRID_K, GRID_MATCH, Choice, GridNeighbours, TooFewCandidates,
+                                      choose, nearest_neighbour)
 
 
 def _data(seqs: dict) -> SimpleNamespace:
@@ -62,7 +63,6 @@ def test_too_few_candidates_and_the_choice_skips_them():
 
 
 def test_the_grid_finds_the_same_neighbours_as_one_predictor_per_point():
-    from skelrepro.models.nearest import GRID_K, GRID_MATCH, GridNeighbours
     rng = np.random.default_rng(5)
     data = _data({(1, "a"): _walk(400, 6), (2, "a"): _walk(300, 7), (1, "b"): _walk(300, 8)})
     observed = rng.normal(size=(4, 50, 3)).cumsum(axis=1)

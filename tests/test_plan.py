@@ -3,17 +3,21 @@ import dataclasses
 import hashlib
 import json
 
+import pandas as pd
 import pytest
 
 from skelrepro.data.manifest import data_id
+from skelrepro.experiments import cmu_gap
 from skelrepro.experiments.evaldata import available, cmu_per_action_actions
 from skelrepro.experiments.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION,
-    CMU_GAP_REFERENCE, COMBINED, COMBINED_PER_ACTION, NOISE_LEVELS, TABLES, baseline_noise_runs,
-    baseline_runs, cmu_gap_runs, jobs, noise_std, reading_iterations, skeltnet_runs)
+                                        CMU_GAP_REFERENCE, COMBINED, COMBINED_PER_ACTION,
+                                        NOISE_LEVELS, TABLES, baseline_noise_runs, baseline_runs,
+                                        cmu_gap_runs, jobs, noise_std, reading_iterations,
+                                        skeltnet_runs)
 from skelrepro.experiments.profiles import PROFILES, get_profile
 from skelrepro.training.runs import RunConfig
-from skelrepro.training.stacked import train_group
 from skelrepro.training.scheduler import train_runs
+from skelrepro.training.stacked import train_group
 
 AVAIL = {"h36m": ["walking", "eating"], "cmu": ["running"]}
 
@@ -80,9 +84,7 @@ def test_cmu_gap_runs_hold_validation_out_and_change_one_thing_each():
 
 
 def test_the_cmu_gap_chooses_on_validation_only():
-    import pandas as pd
 
-    from skelrepro.experiments import cmu_gap
     rows = []
     for label, val, test in (("headline regime", [1.0, 0.9, 0.95], [0.5, 0.4, 0.3]),
                              ("speed augmentation (rows at rates 1, 2, 3)", [1.0, 0.8, 0.85], [0.9, 0.9, 0.9])):

@@ -5,9 +5,9 @@ import pytest
 from skelrepro.data.dataset import load
 from skelrepro.data.io import DataError
 from skelrepro.data.specs import CMU, H36M
-from skelrepro.training.sampler import TrainSampler
 from skelrepro.eval.protocol import srnn_starts
 from skelrepro.eval.protocol import test_windows as windows_of
+from skelrepro.training.sampler import TrainSampler
 
 WALKING_SRNN = [1087, 955, 1145, 332, 660, 304, 201, 54]
 

@@ -7,6 +7,7 @@ import pytest
 
 from skelrepro.data.io import DataError
 from skelrepro.experiments.context import context
+from skelrepro.reporting.provenance import REPO
 from skelrepro.reproduce import main, run
 from skelrepro.training.runs import CODE_VERSION
 
@@ -38,7 +39,6 @@ def test_recorded_paths_are_relative_to_the_repository(tmp_path, synthetic_root)
     for folder in (synthetic_root, out):  # recorded as ../..-relative paths, never absolute
         assert re.search(r"(?<!\.\.)" + re.escape(str(folder)), text) is None, folder
     assert "../" in text
-    from skelrepro.reporting.provenance import REPO
     assert str(REPO) not in text  # papermill's input/output paths and the figures' too
 
 

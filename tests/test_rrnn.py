@@ -8,7 +8,8 @@ import pytest
 import torch
 
 from skelrepro.models.gru_rollout import tf_gru_cell
-from skelrepro.models.rrnn import VARIANTS, RRNN, RRNNConfig, parameter_count
+from skelrepro.models.rrnn import RRNN, VARIANTS, RRNNConfig, parameter_count
+from skelrepro.training.runs import RunConfig
 
 SMALL = RRNNConfig(hidden=16)
 
@@ -46,7 +47,6 @@ def test_training_rollout_matches_autograd(one_hot, same_gradients):
 
 
 def test_bf16_matmuls_stay_close_to_fp32_and_keep_run_keys(close_in_bf16):
-    from skelrepro.training.runs import RunConfig
     window = torch.randn(16, 50 + 10, 54, generator=torch.Generator().manual_seed(2))
     close_in_bf16(lambda bf16: RRNN(dataclasses.replace(VARIANTS["rrnn"], hidden=256, bf16=bf16),
                                     54, torch.Generator().manual_seed(1)),

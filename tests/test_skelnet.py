@@ -1,5 +1,6 @@
 """SkelNet: the model family, stacked training, determinism, resume, predictions export."""
 import dataclasses
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -7,15 +8,17 @@ import pandas as pd
 import pytest
 import torch
 
-from skelrepro.experiments import evaldata, headline
-from skelrepro.reporting import export, names
+import skelrepro.training.scheduler as tr
 from skelrepro.data.manifest import data_id
-from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
+from skelrepro.experiments import evaldata, headline
 from skelrepro.experiments.plan import skelnet_runs
-from skelrepro.training.runs import RunConfig, TrainConfig, snapshot_path
+from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
 from skelrepro.models.skelnet_backprop import loss_and_grad
+from skelrepro.reporting import export, names
+from skelrepro.training.checkpoints import run_lock
+from skelrepro.training.runs import RunConfig, TrainConfig, snapshot_path
+from skelrepro.training.scheduler import plan_groups, resume_iteration, train_runs
 from skelrepro.training.stacked import train_group
-from skelrepro.training.scheduler import plan_groups
 
 
 def make(variant, dataset="h36m", k=1, seed=0):
@@ -152,7 +155,6 @@ def test_a_run_resumes_whatever_it_is_stacked_with(synthetic_root, tmp_path):
     a, b, c = (RunConfig("h36m", x, 10) for x in ("walking", "eating", "smoking"))
     train_group([a, b], synthetic_root, did, 8, cache=tmp_path / "x", checkpoint_every=4,
                 stop_after=5, progress=False)  # both checkpointed at 4
-    from skelrepro.training.scheduler import resume_iteration, train_runs
     assert resume_iteration(b, did, tmp_path / "x") == 4
     train_group([c], synthetic_root, did, 4, cache=tmp_path / "x", progress=False)  # c alone to 4
     train_runs([b, c], synthetic_root, did, 8, cache=tmp_path / "x", progress=False)  # new stack
@@ -196,7 +198,6 @@ def test_exported_predictions_rescore_to_the_table(synthetic_root, tmp_path, mon
     avail = evaldata.available(synthetic_root)
     runs = [RunConfig("h36m", "smoking", 25), skelnet_runs(avail, (0,))[4]]  # + the CMU pooled run
     assert runs[1].dataset == "cmu"
-    from skelrepro.training.scheduler import train_runs
     train_runs(runs, synthetic_root, did, 8, progress=False)
     table, evals = headline.skelnet_table("table1a", runs, synthetic_root, avail, 8, ("srnn8",), ("MoF25",))
     paths = export.export_predictions(evals, tmp_path / "out", "table1a")
@@ -266,7 +267,6 @@ def test_test_set_selection_is_the_minimum_and_labelled(synthetic_root, tmp_path
     did = data_id(synthetic_root)
     avail = evaldata.available(synthetic_root)
     runs = [RunConfig("h36m", "eating", 10)]
-    from skelrepro.training.scheduler import train_runs
     train_runs(runs, synthetic_root, did, 8, snapshots=(4,), progress=False)
     values = [headline.skelnet_table("table1b", runs, synthetic_root, avail, it, ("srnn8",), ("MoF10",))[0]
               .query("method == @names.METHOD and action == 'eating'")["value"].iloc[0] for it in (4, 8)]
@@ -277,9 +277,6 @@ def test_test_set_selection_is_the_minimum_and_labelled(synthetic_root, tmp_path
 
 
 def test_two_trainers_sharing_a_cache_never_train_one_run_twice(synthetic_root, tmp_path):
-    import threading
-    from skelrepro.training.checkpoints import run_lock
-    from skelrepro.training.scheduler import train_runs
     did, cache = data_id(synthetic_root), tmp_path / "cache"
     held, free = RunConfig("h36m", "walking", 10), RunConfig("h36m", "eating", 10)
     with run_lock(held, did, cache) as got:  # "another process" is training ``held``
@@ -299,8 +296,6 @@ def test_two_trainers_sharing_a_cache_never_train_one_run_twice(synthetic_root, 
 
 def test_a_trainer_locks_a_run_only_when_it_starts_it(synthetic_root, tmp_path, monkeypatch):
     """So a second trainer given the same list can take the runs the first has not reached."""
-    import threading
-    import skelrepro.training.scheduler as tr
     did, cache = data_id(synthetic_root), tmp_path / "cache"
     first, later = RunConfig("h36m", "walking", 25), RunConfig("h36m", "walking", 10)  # two groups
     started, release, seen = threading.Event(), threading.Event(), {}
@@ -316,7 +311,9 @@ def test_a_trainer_locks_a_run_only_when_it_starts_it(synthetic_root, tmp_path, 
                               kwargs={"cache": cache, "progress": False})
     worker.start()
     assert started.wait(60)
-    seen["first"], seen["later"] = (tr._unlocked(r, did, cache) for r in (first, later))
+    for name, run in (("first", first), ("later", later)):
+        with run_lock(run, did, cache) as got:  # free only if no trainer holds it
+            seen[name] = got
     release.set()
     worker.join(60)
     assert seen == {"first": False, "later": True}

@@ -4,14 +4,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.data.dataset import load, normalization_stats
 from skelrepro.data.io import DataError, find_motion_file, read_motion_file
 from skelrepro.data.specs import CMU, H36M
 from skelrepro.eval.evaluation import evaluate
 from skelrepro.eval.protocol import SOURCE_LEN, split_windows, window_frames
-from skelrepro.training.sampler import TrainSampler
+from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.training.runs import RunConfig, load_for_run
+from skelrepro.training.sampler import TrainSampler
 
 
 @pytest.mark.parametrize("spec", [H36M, CMU], ids=lambda s: s.name)

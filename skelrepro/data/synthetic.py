@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from skelrepro.data.parts import get_partition
 from skelrepro.data.manifest import MANIFEST, git_blob_sha1
+from skelrepro.data.parts import get_partition
 from skelrepro.data.specs import CMU, H36M, DatasetSpec
 
 FPS = 50

@@ -12,8 +12,8 @@ from typing import Callable
 import numpy as np
 
 from skelrepro.data.dataset import MotionData
-from skelrepro.eval.metrics import euler_errors, summarize
 from skelrepro.data.parts import Partition
+from skelrepro.eval.metrics import euler_errors, summarize
 from skelrepro.eval.protocol import SOURCE_LEN, Windows, window_frames, windows_for
 
 Predictor = Callable[[np.ndarray, int], np.ndarray]

@@ -18,12 +18,12 @@ A window is 50 observed frames (49 "encoder" frames and the last observed frame 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
 import numpy as np
 
 from skelrepro.data.dataset import MotionData
 from skelrepro.data.io import DataError
 from skelrepro.data.specs import SeqId
-
 
 SOURCE_LEN = 50  # observed frames per window (index 49 = the seed / last observed frame)
 SRNN_SEED = 1234567890

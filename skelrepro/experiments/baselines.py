@@ -25,15 +25,14 @@ from skelrepro.eval.protocol import SOURCE_LEN
 from skelrepro.experiments.context import Context
 from skelrepro.experiments.evaldata import eval_data, run_eval_data, run_predictor, split_curve
 from skelrepro.experiments.plan import (BASELINES, CURVE_RUNS, LONG, NOISE_LEVELS, SHORT,
-                                        baseline_noise_runs, baseline_runs,
-                                        noise_std)
-from skelrepro.models import css
-from skelrepro.models.registry import get_family
-from skelrepro.models.nearest import (GRID_K, GRID_MATCH, Choice, choose, library_ids,
-                                      nearest_neighbour, validation_grid)
-from skelrepro.models.zero_velocity import zero_velocity
+                                        baseline_noise_runs, baseline_runs, noise_std)
 from skelrepro.experiments.rows import LAST_MODEL, horizon_table, iterations_note, method_rows
 from skelrepro.experiments.rows import table2 as rows_table2
+from skelrepro.models import css
+from skelrepro.models.nearest import (GRID_K, GRID_MATCH, Choice, choose, library_ids,
+                                      nearest_neighbour, validation_grid)
+from skelrepro.models.registry import get_family
+from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.reporting.export import export_predictions
 from skelrepro.reporting.names import BASELINES as BASELINE_NAMES
 from skelrepro.reporting.names import NEAREST, ZERO_VELOCITY
@@ -91,7 +90,7 @@ def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
     for (method, dataset, action, t_out), run in runs.items():
         if run not in predictors:
             predict = run_predictor(run, ctx.data_id, ctx.profile.budget(run.family), ctx.device)
-            predictors[run] = _first_frames(predict, run.t_out)
+            predictors[run] = first_frames(predict, run.t_out)
         data = run_eval_data(run, ctx.root, action)
         out[(method, dataset, action, t_out)] = evaluate(data, action, protocol, t_out, predictors[run])
         if (ZV, dataset, action, t_out) not in out:
@@ -99,7 +98,7 @@ def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
     return out
 
 
-def _first_frames(predict, t_model: int):
+def first_frames(predict, t_model: int):
     """``predict`` rolling out ``t_model`` frames once per observed batch, shorter horizons
     read from its first frames: CSS's short-term rows on windows its long-term rows already
     scored (H3.6M's are the same) cost nothing more, and the numbers are the same (the

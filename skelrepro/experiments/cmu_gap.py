@@ -15,21 +15,22 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from skelrepro.models.zero_velocity import zero_velocity
-from skelrepro.experiments.context import Context
 from skelrepro.eval.evaluation import evaluate
-from skelrepro.models.nearest import grid_means
-from skelrepro.experiments.baselines import nearest_table
-from skelrepro.reporting.names import NEAREST, ZERO_VELOCITY
-from skelrepro.experiments.headline import column_cut_table
-from skelrepro.experiments.evaldata import (cmu_per_action_actions, eval_data, evaluate_runs,
-    zero_velocity_rows)
-from skelrepro.reporting.paper import lookup
-from skelrepro.experiments.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION,
-    CMU_GAP_REFERENCE, COMBINED, COMBINED_PER_ACTION, LONG, cmu_gap_runs)
 from skelrepro.eval.protocol import TRAINING, VALIDATION, split_windows
-from skelrepro.training.runs import TrainConfig
+from skelrepro.experiments.baselines import nearest_table
+from skelrepro.experiments.context import Context
+from skelrepro.experiments.evaldata import (cmu_per_action_actions, eval_data, evaluate_runs,
+                                            zero_velocity_rows)
+from skelrepro.experiments.headline import column_cut_table
+from skelrepro.experiments.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION,
+                                        CMU_GAP_REFERENCE, COMBINED, COMBINED_PER_ACTION, LONG,
+                                        cmu_gap_runs)
 from skelrepro.experiments.studies import paired_difference
+from skelrepro.models.nearest import grid_means
+from skelrepro.models.zero_velocity import zero_velocity
+from skelrepro.reporting.names import NEAREST, ZERO_VELOCITY
+from skelrepro.reporting.paper import lookup
+from skelrepro.training.runs import TrainConfig
 
 METRIC = "MoF25"
 ZV = ZERO_VELOCITY

@@ -19,11 +19,12 @@ from skelrepro.data.synthetic import is_synthetic, synthetic_root_in, write_synt
 from skelrepro.experiments.evaldata import available, cmu_per_action_actions
 from skelrepro.experiments.plan import Job, Trained, jobs, table_runs
 from skelrepro.experiments.profiles import Profile, get_profile
-from skelrepro.training.runs import RunConfig, cache_root
 from skelrepro.reporting.provenance import REPO, display_path, provenance, repo_path
 from skelrepro.reporting.tables import wide, write_table
 from skelrepro.training.executors import DaskCluster, LocalPool
+from skelrepro.training.runs import RunConfig, cache_root
 from skelrepro.training.scheduler import set_threads, train_runs
+
 
 @dataclass(frozen=True)
 class Context:

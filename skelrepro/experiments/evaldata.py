@@ -6,24 +6,25 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+
 import numpy as np
 import pandas as pd
 
-from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.data.check import evaluable_actions, trainable_actions
 from skelrepro.data.dataset import load
 from skelrepro.data.io import DataError
-from skelrepro.data.specs import CMU, H36M, get_spec
 from skelrepro.data.manifest import data_id
+from skelrepro.data.specs import CMU, H36M, get_spec
 from skelrepro.data.synthetic import is_synthetic
 from skelrepro.eval.evaluation import evaluate
+from skelrepro.eval.metrics import LONG_METRICS, SHORT_METRICS
 from skelrepro.eval.protocol import TRAINING, VALIDATION
 from skelrepro.experiments.plan import LONG, SHORT
-from skelrepro.training.snapshots import load_snapshot, predictor
-from skelrepro.training.runs import POOLED, RunConfig, snapshot_path
+from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.reporting.names import ZERO_VELOCITY
 from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
-from skelrepro.eval.metrics import LONG_METRICS, SHORT_METRICS
+from skelrepro.training.runs import POOLED, RunConfig, snapshot_path
+from skelrepro.training.snapshots import load_snapshot, predictor
 
 
 def available(root: str | Path) -> dict[str, list[str]]:

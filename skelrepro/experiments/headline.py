@@ -4,22 +4,22 @@ diagnostic and the CMU column diagnostic.
 from __future__ import annotations
 
 from pathlib import Path
+
 import numpy as np
 import pandas as pd
 
 from skelrepro.data.manifest import data_id
+from skelrepro.data.parts import get_partition
 from skelrepro.data.synthetic import is_synthetic
 from skelrepro.eval.evaluation import evaluate
-from skelrepro.models.skelnet import FAMILY as SKELNET
-from skelrepro.data.parts import get_partition
-from skelrepro.reporting import paper as paper_numbers
-from skelrepro.training.runs import POOLED, RunConfig, run_dir
-from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
-from skelrepro.reporting.names import METHOD, PER_ACTION, ZERO_VELOCITY, method_of
 from skelrepro.experiments.evaldata import (evaluate_runs, run_eval_data, run_predictor,
-    zero_velocity_rows)
+                                            zero_velocity_rows)
+from skelrepro.models.skelnet import FAMILY as SKELNET
+from skelrepro.reporting import paper as paper_numbers
 from skelrepro.reporting.export import rescore
-
+from skelrepro.reporting.names import METHOD, PER_ACTION, ZERO_VELOCITY, method_of
+from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
+from skelrepro.training.runs import POOLED, RunConfig, run_dir
 
 PAPER_METHODS = {METHOD: "SkelNet", PER_ACTION: "SkelNet"}
 

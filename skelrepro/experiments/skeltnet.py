@@ -15,19 +15,19 @@ from functools import partial
 import numpy as np
 import pandas as pd
 
-from skelrepro.models.zero_velocity import zero_velocity
-from skelrepro.experiments.context import Context
 from skelrepro.eval.evaluation import evaluate
+from skelrepro.experiments.context import Context
+from skelrepro.experiments.evaldata import run_actions, run_eval_data, run_predictor, split_curve
+from skelrepro.experiments.plan import CRNN_CURVE_RUN, SHORT, skeltnet_runs
 from skelrepro.experiments.rows import LAST_MODEL, horizon_table, iterations_note, method_rows
 from skelrepro.experiments.rows import table2 as rows_table2
-from skelrepro.reporting.names import METHOD, SKELTNET, SKELTNET_AVERAGE, ZERO_VELOCITY
-from skelrepro.reporting.export import export_predictions
-from skelrepro.experiments.evaldata import run_actions, run_eval_data, run_predictor, split_curve
-from skelrepro.training.checkpoints import load_snapshot_state
-from skelrepro.experiments.plan import CRNN_CURVE_RUN, SHORT, skeltnet_runs
-from skelrepro.training.runs import POOLED, RunConfig, run_dir
 from skelrepro.experiments.studies import paired_difference
+from skelrepro.models.zero_velocity import zero_velocity
+from skelrepro.reporting.export import export_predictions
+from skelrepro.reporting.names import METHOD, SKELTNET, SKELTNET_AVERAGE, ZERO_VELOCITY
 from skelrepro.reporting.tables import attach_paper, with_aggregates
+from skelrepro.training.checkpoints import load_snapshot_state
+from skelrepro.training.runs import POOLED, RunConfig, run_dir
 
 AVERAGE = SKELTNET_AVERAGE
 OURS = SKELTNET

@@ -14,15 +14,15 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from skelrepro.models.zero_velocity import zero_velocity
-from skelrepro.experiments.context import Context
+from skelrepro.data.parts import get_partition
 from skelrepro.eval.evaluation import evaluate
+from skelrepro.experiments.context import Context
 from skelrepro.experiments.evaldata import eval_data, evaluate_runs
 from skelrepro.experiments.headline import regime_note
-from skelrepro.models.skelnet import FAMILY as SKELNET
-from skelrepro.data.parts import get_partition
 from skelrepro.experiments.plan import (BUDGET_CHECK, LONG, NOISE_LEVELS, NOISE_READINGS, TABLE3,
-    TABLE3_EXTRA, noise_std, reading_iterations, study_runs)
+                                        TABLE3_EXTRA, noise_std, reading_iterations, study_runs)
+from skelrepro.models.skelnet import FAMILY as SKELNET
+from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.reporting.paper import PAPER, T4_PARAMETERS
 from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
 

@@ -4,6 +4,7 @@ truth, so anyone can re-score a table row without the models (``rescore``).
 from __future__ import annotations
 
 from pathlib import Path
+
 import numpy as np
 
 from skelrepro.data.specs import get_spec

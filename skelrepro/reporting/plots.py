@@ -7,9 +7,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from skelrepro.data.parts import get_partition
 from skelrepro.eval.kinematics import SKELETONS, Skeleton, forward_kinematics
 from skelrepro.reporting.provenance import display_path
-from skelrepro.data.parts import get_partition
 
 PART_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd"]
 

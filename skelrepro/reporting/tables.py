@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from skelrepro.reporting import paper as paper_numbers
 from skelrepro.eval.metrics import table_aggregate
+from skelrepro.reporting import paper as paper_numbers
 
 COLUMNS = ["dataset", "protocol", "method", "action", "metric", "value", "paper", "delta",
            "t_out", "n_windows", "note"]

@@ -21,8 +21,8 @@ import torch
 from tqdm import tqdm
 
 from skelrepro.training.checkpoints import RunFiles, log_due
-from skelrepro.training.sampler import TrainSampler
 from skelrepro.training.runs import POOLED, RunConfig, cache_root, load_for_run, run_seed
+from skelrepro.training.sampler import TrainSampler
 from skelrepro.training.snapshots import build
 
 

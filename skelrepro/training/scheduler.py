@@ -14,9 +14,9 @@ from pathlib import Path
 import torch
 
 from skelrepro.models.registry import get_family
+from skelrepro.training.checkpoints import resume_iteration, run_lock
 from skelrepro.training.executors import DaskCluster, LocalPool
 from skelrepro.training.loop import train_run
-from skelrepro.training.checkpoints import resume_iteration, run_lock
 from skelrepro.training.runs import RunConfig, cache_root, run_dir, snapshot_path
 from skelrepro.training.stacked import train_group
 

@@ -10,15 +10,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+
 import numpy as np
 import torch
 from tqdm import tqdm
 
-from skelrepro.training.checkpoints import RunFiles, log_due
-from skelrepro.models.skelnet import StackedSkelNet
 from skelrepro.eval.protocol import SOURCE_LEN
-from skelrepro.training.sampler import TrainSampler
+from skelrepro.models.skelnet import StackedSkelNet
+from skelrepro.training.checkpoints import RunFiles, log_due
 from skelrepro.training.runs import POOLED, RunConfig, cache_root, load_for_run, run_seed
+from skelrepro.training.sampler import TrainSampler
 
 
 @dataclass
