@@ -39,3 +39,17 @@ def test_ci_runs_the_readme_commands():
     block = readme.split("## Setup and tests")[1].split("```bash")[1].split("```")[0]
     for line in filter(None, map(str.strip, block.splitlines())):
         assert line in ci, line
+
+
+def test_binder_installs_the_pins_and_every_dependency():
+    env = yaml.safe_load((ROOT / "binder" / "environment.yml").read_text())
+    pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    pin = next(l for l in (ROOT / "constraints-cpu.txt").read_text().splitlines() if l.startswith("torch=="))
+    python = next(d for d in env["dependencies"] if isinstance(d, str) and d.startswith("python="))
+    assert python == "python=" + pyproject["project"]["requires-python"].lstrip(">=")
+    pip = next(d["pip"] for d in env["dependencies"] if isinstance(d, dict))
+    assert pin in pip
+    names = {re.split(r"[<>=\[ ]", d)[0] for d in pyproject["project"]["dependencies"]}
+    assert names <= {re.split(r"[<>=\[ ]", d)[0] for d in pip if not d.startswith("-")}, names
+    post = (ROOT / "binder" / "postBuild").read_text()
+    assert "pip install --no-deps -e ." in post and (ROOT / "binder" / "postBuild").stat().st_mode & 0o111
