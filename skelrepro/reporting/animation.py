@@ -35,7 +35,8 @@ def animate_window(observed: np.ndarray, target: np.ndarray, predictions: dict[s
         raise ValueError(f"every prediction must have the ground truth's {len(target)} frames")
     everything = np.concatenate([seen, *futures.values()])
     lo, hi = everything.min(axis=(0, 1)), everything.max(axis=(0, 1))
-    fig, axes = plt.subplots(1, len(panels), figsize=(size * len(panels), size * 1.25), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(size * len(panels), size * 1.3), squeeze=False,
+                             dpi=60)  # the player embeds every frame: small frames, small notebooks
     bones = list(skeleton.bones())
     lines = []
     for ax, name in zip(axes[0], panels):
@@ -46,8 +47,9 @@ def animate_window(observed: np.ndarray, target: np.ndarray, predictions: dict[s
         ax.set_title(name, fontsize=8)
         lines.append([ax.plot([], [], lw=2, solid_capstyle="round")[0] for _ in bones])
     clock = fig.text(0.5, 0.02, "", ha="center", fontsize=7)
+    fig.subplots_adjust(top=0.78 if title else 0.88, bottom=0.08, wspace=0.05)
     if title:
-        fig.suptitle(title, fontsize=9)
+        fig.suptitle(title, fontsize=9, y=0.98)
     n_seen = len(seen)
 
     def draw(frame: int):
