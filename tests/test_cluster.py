@@ -65,32 +65,36 @@ def test_a_dask_cluster_trains_the_plan_to_the_local_pools_bytes(cluster, synthe
 
 
 def test_a_worker_killed_mid_run_loses_no_work(cluster, synthetic_root, tmp_path):
+    """A stacked group of two runs (one task); its worker is killed after a checkpoint: the
+    task moves to the other worker and both runs end with the uninterrupted runs' weights."""
     did = data_id(synthetic_root)
-    run = RunConfig("h36m", "smoking", 10, variant="long_prior")  # the slowest SkelNet shape
+    runs = [RunConfig("h36m", a, 10, variant="long_prior") for a in ("smoking", "walking")]
     whole, killed = tmp_path / "whole", tmp_path / "killed"
-    train_runs([run], synthetic_root, did, 300, cache=whole, progress=False, checkpoint_every=20)
+    train_runs(runs, synthetic_root, did, 300, cache=whole, progress=False, checkpoint_every=20)
     with distributed.Client(cluster.scheduler_address) as client:
         pids = client.run(os.getpid)
         errors = []
-        trainer = threading.Thread(target=lambda: _train_catching(errors, run, synthetic_root, did, killed, cluster))
+        trainer = threading.Thread(target=lambda: _train_catching(errors, runs, synthetic_root, did, killed, cluster))
         trainer.start()
         deadline = time.monotonic() + 120
-        while resume_iteration(run, did, killed) < 40:  # wait for a checkpoint or two
+        while min(resume_iteration(r, did, killed) for r in runs) < 40:  # a checkpoint or two
             assert time.monotonic() < deadline and trainer.is_alive(), errors
             time.sleep(0.05)
         held = next(a for a, keys in client.processing().items() if keys)
-        at_kill = resume_iteration(run, did, killed)
+        at_kill = min(resume_iteration(r, did, killed) for r in runs)
         os.kill(pids[held], signal.SIGKILL)
         trainer.join(180)
     assert not errors and not trainer.is_alive()
-    assert 40 <= at_kill < 300 and not checkpoint_path(run, did, killed).with_suffix(".pt.damaged").exists()
-    a, b = (torch.load(snapshot_path(run, did, 300, c))["state"] for c in (whole, killed))
-    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert 40 <= at_kill < 300
+    for run in runs:
+        assert not checkpoint_path(run, did, killed).with_suffix(".pt.damaged").exists()
+        a, b = (torch.load(snapshot_path(run, did, 300, c))["state"] for c in (whole, killed))
+        assert all(torch.equal(a[k], b[k]) for k in a), run.label()
 
 
-def _train_catching(errors, run, root, did, cache, cluster):
+def _train_catching(errors, runs, root, did, cache, cluster):
     try:
-        train_runs([run], root, did, 300, cache=cache, progress=False, checkpoint_every=20,
+        train_runs(runs, root, did, 300, cache=cache, progress=False, checkpoint_every=20,
                    executor=DaskCluster(cluster.scheduler_address))
     except Exception as exc:  # surfaces in the test's assertion
         errors.append(exc)

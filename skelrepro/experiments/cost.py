@@ -76,8 +76,11 @@ def cost_table(jobs: list[Job], data_id: str, speeds: Speeds, cache: Path | None
         for run in job.runs:
             need[run] = max(need.get(run, 0), job.iterations)
     for table, its in by_table.items():
-        work = [(run, job.iterations) for job in its for run in job.runs]
-        rows.append(_row(table, sorted({r.family for r, _ in work}), work, data_id, speeds, cache))
+        mine: dict[RunConfig, int] = {}
+        for job in its:  # a run two jobs of one table share counts once, at the larger budget
+            for run in job.runs:
+                mine[run] = max(mine.get(run, 0), job.iterations)
+        rows.append(_row(table, sorted({r.family for r in mine}), list(mine.items()), data_id, speeds, cache))
     rows.append(_row("total (distinct runs)", sorted({r.family for r in need}), list(need.items()),
                      data_id, speeds, cache))
     return pd.DataFrame(rows)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import pickle
 import sys
 import time
 from contextlib import contextmanager
@@ -29,6 +30,7 @@ from skelrepro.data.io import DataError
 from skelrepro.training.runs import RunConfig, run_dir, snapshot_path
 
 LOG_EVERY = 100  # iterations between two rows of a run's log
+CHECKPOINT_KEYS = ("iteration", "state", "log")  # what every resume checkpoint holds
 
 
 class DamagedFile(DataError):
@@ -46,7 +48,10 @@ def load_checked(path: Path, what: str, run: RunConfig, required: tuple[str, ...
     (a checkpoint holds numpy random states, so only a snapshot loads ``weights_only``)."""
     try:
         obj = torch.load(path, map_location=map_location, weights_only=weights_only)
-    except Exception as exc:  # truncated, empty or not a torch file: whatever the unpickler says
+    except torch.cuda.OutOfMemoryError:
+        raise  # the file is whole: the device is full
+    except (EOFError, RuntimeError, ValueError, pickle.UnpicklingError) as exc:
+        # empty, truncated or not a torch file (an OSError is the filesystem's, not the file's)
         raise DamagedFile(_damaged(path, what, run, f"{type(exc).__name__}: {exc}".splitlines()[0])) from None
     missing = [k for k in required if not isinstance(obj, dict) or k not in obj]
     if missing:
@@ -66,7 +71,7 @@ def resume_iteration(run: RunConfig, data_id: str, cache: Path | None = None) ->
     if not path.exists():
         return 0
     try:
-        return int(load_checked(path, "checkpoint", run, ("iteration",), map_location="cpu")["iteration"])
+        return int(load_checked(path, "checkpoint", run, CHECKPOINT_KEYS, map_location="cpu")["iteration"])
     except DamagedFile:
         return 0
 
@@ -129,8 +134,8 @@ class RunFiles:
         state = None
         if self.checkpoint.exists():
             try:
-                state = load_checked(self.checkpoint, "checkpoint", self.run,
-                                     ("iteration", "state", "log"), map_location="cpu")
+                state = load_checked(self.checkpoint, "checkpoint", self.run, CHECKPOINT_KEYS,
+                                     map_location="cpu")
             except DamagedFile as exc:
                 aside = self.checkpoint.with_name("checkpoint.pt.damaged")
                 os.replace(self.checkpoint, aside)

@@ -5,7 +5,8 @@ shared run cache, and the run locks keep two workers off one run.
 
 A Dask worker that dies mid-run loses nothing but the iterations since its run's last
 checkpoint: the scheduler hands the task to another worker, the dead worker's locks died
-with it, and the run resumes from its checkpoint to the same weights.
+with it, and the run resumes from its checkpoint to the same weights (a stacked group whose
+runs were saved at different iterations is planned again, each part on its own).
 """
 from __future__ import annotations
 
@@ -77,8 +78,9 @@ class DaskCluster:
             client.close()
 
     def workers(self) -> int:
+        """Tasks the cluster runs at once: its workers' threads."""
         with self._client() as client:
-            return max(1, len(client.scheduler_info()["workers"]))
+            return max(1, sum(w["nthreads"] for w in client.scheduler_info()["workers"].values()))
 
     @contextmanager
     def open(self, tasks: int) -> Iterator[Executor]:

@@ -79,7 +79,7 @@ def _worker(args) -> bool:
     finished elsewhere meanwhile are dropped). False: a run was taken by another process,
     or a stacked run moved since the plan; the caller plans again."""
     set_threads(1)
-    runs, root, data_id, iterations, snapshots, cache, device, progress, starts, every = args
+    runs, root, data_id, iterations, snapshots, cache, device, progress, every = args
     with ExitStack() as held:
         if not all(held.enter_context(run_lock(r, data_id, cache)) for r in runs):
             return False
@@ -90,8 +90,8 @@ def _worker(args) -> bool:
             (run,) = runs
             train_run(run, root, data_id, iterations, snapshots, cache, device,
                       checkpoint_every=every, progress=progress)
-        elif any(resume_iteration(r, data_id, cache) != starts[r] for r in runs):
-            return False
+        elif len({resume_iteration(r, data_id, cache) for r in runs}) > 1:
+            return False  # moved apart since the plan (a worker died between two saves)
         else:
             train_group(runs, root, data_id, iterations, snapshots, cache, device,
                         checkpoint_every=every, progress=progress)
@@ -126,13 +126,16 @@ def train_runs(
 
     while todo := pending():
         free = [r for r in todo if _unlocked(r, data_id, cache)]
-        if not free or not _train_free(free, root, data_id, iterations, snapshots, cache,
-                                        device, executor, progress, checkpoint_every):
-            # another process holds what is left: wait for one of its runs, then look again
-            waiting = next((r for r in todo if r not in free), todo[0])
-            print(f"waiting for another process training {waiting.label()}", flush=True)
-            with run_lock(waiting, data_id, cache, wait=True):
-                pass
+        if free and _train_free(free, root, data_id, iterations, snapshots, cache, device,
+                                executor, progress, checkpoint_every):
+            continue
+        held = [r for r in todo if r not in free]
+        if not held:  # nothing trained, nothing held: runs moved since the plan; plan again
+            continue
+        # another process holds what is left: wait for one of its runs, then look again
+        print(f"waiting for another process training {held[0].label()}", flush=True)
+        with run_lock(held[0], data_id, cache, wait=True):
+            pass
 
 
 def _unlocked(run: RunConfig, data_id: str, cache: Path) -> bool:
@@ -156,7 +159,7 @@ def _train_free(todo: list[RunConfig], root, data_id: str, iterations: int,
     # generic-loop runs first: one big model each, the longest tasks
     groups = [[r] for r in todo if not get_family(r.family).stacked]
     groups += plan_groups(stacked, executor.workers(), starts, device) if stacked else []
-    tasks = [(g, str(root), data_id, iterations, snapshots, cache, device, progress, starts, every)
+    tasks = [(g, str(root), data_id, iterations, snapshots, cache, device, progress, every)
              for g in groups]
     with executor.open(len(tasks)) as pool:
         return any(list(pool.map(_worker, tasks)))  # list: every task's error surfaces
