@@ -182,7 +182,7 @@ def test_every_family_curve_holds_out_validation(name):
 # and snapshots, as their cache keys. Today's run cache holds these runs; a change that moves
 # a key orphans them (hours of training), so it must be deliberate: update the digest then.
 CPU_PLAN_DATA_ID = "manifest-3345be40c2967b32"
-CPU_PLAN_DIGEST = "051424e0aa1346ff5448d98dd69d77c45d6d6db22f3927a6208db30d0a6da561"
+CPU_PLAN_DIGEST = "877d7ed9fcdad17e79aafe16fb01221ec4fe31f36cfae82e98e58f7a5eea2648"
 
 
 @pytest.mark.realdata

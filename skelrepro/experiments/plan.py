@@ -157,7 +157,8 @@ def skelnet_runs(avail: dict[str, list[str]], seeds: tuple[int, ...],
                  cmu_per_action: tuple[str, ...] = ()) -> list[RunConfig]:
     """Every run of the SkelNet tables (1a, 1b, 2) and Figure 2 (notebook 02).
 
-    Plus long-term per-action CMU models for ``cmu_per_action`` (a second, labelled row).
+    The headline regime for every seed; the first seed also trains long-term per-action
+    CMU models for ``cmu_per_action`` (a second, labelled row) and Figure 2's w/o branches.
     """
     runs: list[RunConfig] = []
     for seed in seeds:
@@ -165,9 +166,10 @@ def skelnet_runs(avail: dict[str, list[str]], seeds: tuple[int, ...],
             runs += [headline_run("h36m", a, t_out, seed) for a in avail.get("h36m", [])]
             if avail.get("cmu"):
                 runs.append(headline_run("cmu", POOLED, t_out, seed))
-        runs += [RunConfig("cmu", a, LONG, seed=seed) for a in cmu_per_action]
-        if "eating" in avail.get("h36m", []):
-            runs.append(RunConfig("h36m", "eating", LONG, variant="no_branches", seed=seed))
+        if seed == seeds[0]:
+            runs += [RunConfig("cmu", a, LONG, seed=seed) for a in cmu_per_action]
+            if "eating" in avail.get("h36m", []):
+                runs.append(RunConfig("h36m", "eating", LONG, variant="no_branches", seed=seed))
     return runs
 
 

@@ -99,10 +99,13 @@ CPU_RRNN_ITERATIONS = CPU_CSS_ITERATIONS = 1_000
 CPU_CRNN_ITERATIONS = 2_000
 
 PAPER_ITERATIONS = get_family("skelnet").official_iterations
+# The headline SkelNet tables (1a, 1b, 2) train every seed, so each cell has a seed spread
+# beside its window bootstrap; the studies train the first (Profile.study_seeds).
+HEADLINE_SEEDS = (0, 1, 2)
 
 PROFILES = {
     "smoke": Profile("smoke", True, {"skelnet": 60, "crnn": 10, "merging": 5, "rrnn": 3, "css": 2},
-                     (0,), ("srnn8", "win256"),
+                     HEADLINE_SEEDS, ("srnn8", "win256"),
                      study_iterations=20, study_snapshots=(10,), second_reading_iterations=10,
                      budget_check=(40,), gap_iterations=20, gap_snapshots=(10,),
                      curves={"crnn": Curve(10, (5,)), "rrnn": Curve(2), "css": Curve(2)},
@@ -117,7 +120,7 @@ PROFILES = {
     # the 2k table is from 4k and whether the gap between the two rows holds
     "cpu": Profile("cpu", False, {"skelnet": 15_000, "crnn": CPU_CRNN_ITERATIONS,
                                   "rrnn": CPU_RRNN_ITERATIONS, "css": CPU_CSS_ITERATIONS},
-                   (0,), ("srnn8", "win256"),
+                   HEADLINE_SEEDS, ("srnn8", "win256"),
                    snapshots=(1_000, 2_000, 3_000, 4_000, 5_000, 10_000, 15_000),
                    study_iterations=2_000, study_snapshots=(1_000,),
                    second_reading_iterations=2_000, budget_check=(3_000, 4_000),
@@ -125,7 +128,7 @@ PROFILES = {
                    gap_snapshots=tuple(s for s in GAP_SNAPSHOTS if s < CPU_GAP_ITERATIONS),
                    curves=CPU_CURVES, skeltnet_horizons=(10,), rrnn_horizons=(10,),
                    noise_baselines=("CSS",)),
-    "paper": Profile("paper", False, {}, (0,), ("srnn8", "win256"),
+    "paper": Profile("paper", False, {}, HEADLINE_SEEDS, ("srnn8", "win256"),
                      snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
                      study_iterations=PAPER_ITERATIONS,
                      study_snapshots=(5_000, 10_000, 15_000, 20_000, 25_000),
