@@ -16,9 +16,12 @@ import sys
 import time
 from pathlib import Path
 
+import pandas as pd
+
 from skelrepro.data.io import DataError
 from skelrepro.experiments.context import context
-from skelrepro.reporting.provenance import REPO, display_path
+from skelrepro.reporting import claims
+from skelrepro.reporting.provenance import REPO, dirty_sources, display_path
 
 NOTEBOOKS = REPO / "notebooks"
 
@@ -36,6 +39,9 @@ def run(profile: str, data_dir: str | None, out_dir: str | None,
     data = display_path(Path(data_dir).expanduser().resolve()) if data_dir else None
     out = display_path(Path(out_dir).expanduser().resolve()) if out_dir else None
     ctx = context(profile, data, out, device, jobs)  # validates before anything runs
+    if ctx.out_dir.resolve() == (REPO / "results").resolve() and (dirty := dirty_sources()):
+        raise DataError("results/ is published from committed sources only; commit or stash "
+                        f"first: {', '.join(dirty[:5])}" + (" ..." if len(dirty) > 5 else ""))
     executed = ctx.out_dir / "executed"
     executed.mkdir(parents=True, exist_ok=True)
     # in order, the summary last: it reads the tables every other notebook writes
@@ -57,6 +63,10 @@ def run(profile: str, data_dir: str | None, out_dir: str | None,
             )
         print(f"[{profile}] {nb.name} done in {time.time() - start:.1f} s", flush=True)
         done.append(executed / nb.name)
+    ledger = ctx.out_dir / "tables" / "claims.csv"
+    if ctx.out_dir.resolve() == (REPO / "results").resolve() and ledger.is_file():
+        readme = REPO / "README.md"  # its claims at a glance follow the ledger just written
+        readme.write_text(claims.with_glance(readme.read_text(), pd.read_csv(ledger).fillna({"why": ""})))
     return done
 
 

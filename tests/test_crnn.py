@@ -35,7 +35,7 @@ def test_cell_follows_tensorflow_gru_equations():
 
 def test_official_size_and_initialisation():
     model = CRNN(CRNNConfig(), 54, torch.Generator().manual_seed(0))
-    assert parameter_count(CRNNConfig(), 54) == 4_916_790  # PROTOCOL §6, H3.6M
+    assert parameter_count(CRNNConfig(), 54) == 4_916_790  # docs/protocol.md#c-rnn, H3.6M
     assert sum(p.numel() for p in model.parameters()) == 4_916_790
     assert model.w_g.shape == (1078, 2048) and model.w_c.shape == (1078, 1024)
     assert torch.all(model.b_g == 1.0) and torch.all(model.b_c == 0.0)

@@ -10,7 +10,7 @@ from skelrepro.models.merging import VARIANTS, Merging, MergingConfig, parameter
 
 def test_official_size_and_initialisation():
     model = Merging(MergingConfig(), 10, 54, torch.Generator().manual_seed(0))
-    assert parameter_count(MergingConfig(), 10, 54) == 359_774  # PROTOCOL §7
+    assert parameter_count(MergingConfig(), 10, 54) == 359_774  # docs/protocol.md#the-merging-network
     assert sum(p.numel() for p in model.parameters()) == 359_774
     assert model.weights.tolist() == [0.5, 0.5]  # w_s, w_t
     weights = torch.cat([p.flatten() for p in model.layers.parameters()])

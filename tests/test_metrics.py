@@ -92,7 +92,7 @@ def test_table_aggregate_uses_sample_std():
     assert mean == 2.0 and std == pytest.approx(1.0)
 
 
-ZERO_VELOCITY = {  # PROTOCOL §10: 80 160 320 400 560 1000 MoF10 MoF25
+ZERO_VELOCITY = {  # docs/protocol.md#the-error-metric: 80 160 320 400 560 1000 MoF10 MoF25
     "walking": (0.39, 0.68, 0.99, 1.15, 1.35, 1.32, 0.755, 1.104),
     "eating": (0.27, 0.48, 0.73, 0.86, 1.04, 1.38, 0.551, 0.905),
     "smoking": (0.26, 0.48, 0.97, 0.95, 1.02, 1.69, 0.625, 0.991),

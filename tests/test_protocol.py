@@ -13,7 +13,7 @@ WALKING_SRNN = [1087, 955, 1145, 332, 660, 304, 201, 54]
 
 
 def test_walking_srnn_indices_from_lengths():
-    # S5 walking: 1500 and 1261 frames at 25 fps (PROTOCOL §2)
+    # S5 walking: 1500 and 1261 frames at 25 fps (docs/protocol.md#the-test-windows)
     which, starts = srnn_starts([1500, 1261], 8, low=16, span=H36M.test_span(25))
     assert starts.tolist() == WALKING_SRNN and which == [0, 1] * 4
 

@@ -18,9 +18,9 @@ def test_runner_writes_tables_with_provenance(tmp_path, synthetic_root):
     run("smoke", str(synthetic_root), out, notebooks=["01"])
     assert (out / "executed/01_data.ipynb").is_file()
     table = pd.read_csv(out / "tables/zero_velocity.csv")
-    assert {"dataset", "protocol", "method", "action", "metric", "value", "paper", "delta"} <= set(table)
+    assert {"dataset", "protocol", "method", "action", "metric", "value", "paper_published", "paper_our_actions", "delta"} <= set(table)
     assert set(table["protocol"]) == {"srnn8", "win256"}
-    assert table["paper"].isna().all()  # synthetic data: no published number applies
+    assert table[["paper_published", "paper_our_actions"]].isna().all().all()  # synthetic data: no published number applies
     prov = json.loads((out / "tables/zero_velocity.provenance.json").read_text())
     assert prov["profile"] == "smoke" and prov["data"].startswith("synthetic manifest-")
     assert prov["commit"] and prov["wall_s"] >= 0

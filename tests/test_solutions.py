@@ -86,13 +86,15 @@ def test_05_eight_windows_are_a_wide_interval(ctx):
 
 def test_06_the_cells_give_the_verdicts():
     from skelrepro.experiments import summary
+    if "paper_published" not in pd.read_csv(RESULTS / "tables" / "table1a.csv", nrows=1):
+        pytest.skip("the committed tables predate the two paper columns; the cpu regeneration writes them")
     m = solutions("ex06_summary")
     cells = m.cells_of(RESULTS)
     ours = m.mean_abs_delta(cells)
     v = summary.verdicts(cells)
-    for (table, dataset), value in ours.items():
+    for (table, dataset), value in ours.dropna().items():
         sel = v[(v["table"] == table) & (v["dataset"] == dataset)]
-        assert value == pytest.approx((sel["mean_abs_delta"] * sel["cells"]).sum() / sel["cells"].sum())
+        assert value == pytest.approx((sel["mean_abs_delta"] * sel["compared"]).sum() / sel["compared"].sum())
     far = m.furthest_cell(cells)
     assert abs(far["delta"]) == cells["delta"].abs().max()
 

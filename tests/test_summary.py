@@ -8,30 +8,39 @@ from skelrepro.experiments import summary
 
 
 def test_cells_and_layout(tmp_path):
+    nan = np.nan
     rows = [dict(dataset="h36m", protocol="srnn8", method="SkelNet (ours)", action=a, metric="MoF25",
-                 value=v, paper=p, delta=v - p if p == p else np.nan)
-            for a, v, p in (("walking", 0.75, 0.69), ("eating", 0.70, np.nan), ("average", 0.72, 0.70),
-                            ("std", 0.03, 0.3))]
+                 value=v, paper_published=p, paper_our_actions=q, delta=d)
+            for a, v, p, q, d in (("walking", 0.75, 0.69, nan, 0.06), ("eating", 0.70, nan, nan, nan),
+                                  ("average", 0.72, 0.80, 0.70, 0.02), ("std", 0.03, 0.3, 0.2, nan))]
     rows.append(dict(dataset="h36m", protocol="win256", method="SkelNet (ours)", action="walking",
-                     metric="MoF25", value=0.8, paper=np.nan, delta=np.nan))
+                     metric="MoF25", value=0.8, paper_published=nan, paper_our_actions=nan, delta=nan))
+    # a printed all-action average with no per-action numbers: a published cell, not compared
+    rows.append(dict(dataset="cmu", protocol="srnn8", method="SkelNet (ours)", action="average",
+                     metric="MoF25", value=0.9, paper_published=0.88, paper_our_actions=nan, delta=nan))
     (tmp_path / "tables").mkdir()
     pd.DataFrame(rows).to_csv(tmp_path / "tables" / "table1a.csv", index=False)
     found, missing = summary.load(tmp_path)
     assert list(found) == ["Table 1(a)"] and "table1b" in missing and "table1a" not in missing
     c = summary.cells(found)
-    assert sorted(c.action) == ["average", "walking"]  # no std, no cell without a paper number
-    v = summary.verdicts(c)
-    assert v.loc[0, "cells"] == 2 and abs(v.loc[0, "mean_abs_delta"] - 0.04) < 1e-12
-    assert v.loc[0, "within"] == 0.5  # 0.06 is not within 0.05, 0.02 is
+    assert sorted(c.action) == ["average", "average", "walking"]  # no std, no unpublished cell
+    h36m = c[c.dataset == "h36m"].set_index("action")
+    assert h36m.loc["average", "paper"] == 0.70 and h36m.loc["average", "published"] == 0.80
+    v = summary.verdicts(c).set_index("dataset")
+    assert v.loc["h36m", "published_cells"] == 2 and abs(v.loc["h36m", "mean_abs_delta"] - 0.04) < 1e-12
+    assert v.loc["h36m", "within"] == 0.5  # 0.06 is not within 0.05, 0.02 is
+    assert v.loc["cmu", "published_cells"] == 1 and v.loc["cmu", "compared"] == 0
     layout = summary.paper_layout(found["Table 1(a)"], "h36m")
     assert layout.loc["SkelNet (ours)", ("MoF25", "walking")] == "0.750 (0.69)"
     assert layout.loc["SkelNet (ours)", ("MoF25", "eating")] == "0.700"
-    assert "ours above the paper in 2 of 2" in summary.verdict_text(c)
+    assert layout.loc["SkelNet (ours)", ("MoF25", "average")] == "0.720 (0.70; printed 0.80)"
+    text = summary.verdict_text(c)
+    assert "ours above the paper in 2 of 2" in text and "none compares like with like" in text
 
 
 def test_a_table_of_both_horizons_gives_each_table_its_own(tmp_path):
     rows = [dict(dataset="cmu", protocol="srnn8", method="nearest neighbour (ours)", action="walking",
-                 metric=m, value=v, paper=np.nan, delta=np.nan, t_out=t)
+                 metric=m, value=v, paper_published=np.nan, paper_our_actions=np.nan, delta=np.nan, t_out=t)
             for m, v, t in (("MoF10", 0.4, 10), ("MoF25", 0.6, 25))]
     (tmp_path / "tables").mkdir()
     pd.DataFrame(rows).to_csv(tmp_path / "tables" / "table1_nearest.csv", index=False)

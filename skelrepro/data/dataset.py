@@ -1,8 +1,8 @@
 """Sequences at 25 fps, normalization statistics and the used dims of one dataset.
 
-Statistics follow Martinez et al. exactly (PROTOCOL §1): mean and population std over the
-concatenated *full-rate* training files of the actions the statistics are taken over;
-dims with std < 1e-4 are dropped (their std set to 1).
+Statistics follow Martinez et al. exactly (docs/protocol.md#normalisation-statistics): mean
+and population std over the concatenated *full-rate* training files of the actions the
+statistics are taken over; dims with std < 1e-4 are dropped (their std set to 1).
 """
 from __future__ import annotations
 

@@ -3,7 +3,7 @@
 SkelNet's branches and the per-part error (the paper's Figure 2) read the same lists.
 Indices are positions in the used-dims vector (54 for H3.6M, 70 for CMU). The H3.6M
 five-part split is the official code's (global dims inside the first leg branch); the
-CMU split is derived the same way (PROTOCOL §9); UD / LR are the Table 3 regroupings.
+CMU split is derived the same way (docs/protocol.md#body-parts); UD / LR are the Table 3 regroupings.
 """
 from __future__ import annotations
 

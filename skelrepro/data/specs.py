@@ -2,7 +2,7 @@
 
 Everything that differs between Human3.6M (Martinez / SRNN protocol) and the CMU subset
 (Li et al.'s CSS protocol) lives here, so loaders, windows and metrics stay generic.
-See PROTOCOL.md §1, §2 and §4.
+See docs/protocol.md#human36m, #cmu-mocap and #the-test-windows.
 """
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ SeqId = tuple[str, str, int]
 
 @dataclass(frozen=True)
 class EulerSpec:
-    """How the Euler-angle error is computed for one dataset (PROTOCOL §3 vs §4)."""
+    """How the Euler-angle error is computed for one dataset (docs/protocol.md#cmu-differences)."""
 
     first_triplet: int  # first dim converted exp-map -> Euler (3: skip translation; 0: all)
     rodrigues_eps: str  # "add": theta + eps (Martinez) ; "max": max(theta, eps) (CSS)

@@ -1,7 +1,8 @@
 """The Euler-angle error of the motion-prediction literature, vectorized in float64.
 
-A port of the SRNN / Martinez evaluation (PROTOCOL §3) with the CSS differences for CMU
-(§4) selected by :class:`~skelrepro.data.specs.EulerSpec`. All functions take arrays with
+A port of the SRNN / Martinez evaluation (docs/protocol.md#the-error-metric) with the CSS
+differences for CMU (docs/protocol.md#cmu-differences) selected by
+:class:`~skelrepro.data.specs.EulerSpec`. All functions take arrays with
 arbitrary leading axes (windows, frames, ...) and loop over nothing but those axes' items
 in numpy.
 """

@@ -1,6 +1,6 @@
 """Test windows (by name) and the training-window sampler.
 
-Named test protocols (PROTOCOL §2, §4):
+Named test protocols (docs/protocol.md#the-test-windows):
 
 - ``srnn8``: the 8 windows every paper reports (Jain et al.'s SRNN seeds for H3.6M,
   Li et al.'s CSS draw for CMU); ``RandomState(1234567890)`` re-created per action.
@@ -69,7 +69,7 @@ def test_windows(data: MotionData, action: str, protocol: str, t_out: int,
 
     ``span`` overrides the frames a draw reserves after its start: 150 for H3.6M, 50 + t_out
     for CMU by default; ``span=75`` gives CMU short-term windows drawn like the long-term
-    ones (PROTOCOL §9 #22).
+    ones (docs/deviations.md, CMU short-term test windows).
     """
     if protocol not in PROTOCOLS:
         raise DataError(f"unknown protocol {protocol!r}; known: {', '.join(PROTOCOLS)}")

@@ -19,13 +19,19 @@ import torch
 from skelrepro.data.io import DataError
 from skelrepro.data.specs import get_spec
 from skelrepro.data.synthetic import is_synthetic
+from skelrepro.eval.compare import side
 from skelrepro.eval.evaluation import evaluate
-from skelrepro.eval.metrics import LONG_METRICS, SHORT_METRICS
+from skelrepro.eval.metrics import LONG_METRICS, SHORT_METRICS, TABLE2_METRICS, horizon_frame
 from skelrepro.eval.protocol import SOURCE_LEN
+from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
-from skelrepro.experiments.evaldata import eval_data, run_eval_data, run_predictor, split_curve
+from skelrepro.experiments.evaldata import (eval_data, evaluate_runs, run_eval_data, run_predictor,
+                                            split_curve)
 from skelrepro.experiments.plan import (BASELINES, CURVE_RUNS, LONG, NOISE_LEVELS, SHORT,
-                                        baseline_noise_runs, baseline_runs, noise_std)
+                                        TABLE2_ACTIONS, baseline_noise_runs, baseline_runs,
+                                        noise_std, table_runs)
+from skelrepro.experiments.skeltnet import budget_note as skeltnet_budget_note
+from skelrepro.experiments.skeltnet import skeltnet_evaluations
 from skelrepro.experiments.rows import LAST_MODEL, horizon_table, iterations_note, method_rows
 from skelrepro.experiments.rows import table2 as rows_table2
 from skelrepro.models import css
@@ -35,7 +41,7 @@ from skelrepro.models.registry import get_family
 from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.reporting.export import export_predictions
 from skelrepro.reporting.names import BASELINES as BASELINE_NAMES
-from skelrepro.reporting.names import NEAREST, ZERO_VELOCITY
+from skelrepro.reporting.names import METHOD, NEAREST, ZERO_VELOCITY
 from skelrepro.reporting.paper import T4_PARAMETERS
 from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
 
@@ -171,6 +177,11 @@ def nearest_choices(ctx: Context, t_out: int = LONG) -> dict[str, Choice]:
             for dataset, actions in ctx.avail.items() if actions}
 
 
+def choice_table(choices: dict[str, Choice]) -> pd.DataFrame:
+    """The nearest neighbour's choice per dataset, for reading."""
+    return pd.DataFrame([{"dataset": d, "choice": c.label()} for d, c in choices.items()])
+
+
 def noise_evaluations(ctx: Context, protocol: str, choices: dict[str, Choice]) -> dict[tuple, dict]:
     """(method, level) -> {(dataset, action): Evaluation} under Table 4's protocol (long-term,
     noise of std = level on the observed frames of every test window) for each baseline the
@@ -217,8 +228,7 @@ def table4(ctx: Context, evals: dict[str, dict], choices: dict[str, Choice]) -> 
                                      {f"noise {level}": ev.summary()[metric]}, LONG, len(ev.windows),
                                      (f"noise {level}",),
                                      note=_noise_note(ctx, method, sigma, choices[dataset]))
-    return attach_paper(with_aggregates(rows), "table4", PAPER_NAMES, real_data=not ctx.synthetic,
-                        published_averages=True)
+    return attach_paper(with_aggregates(rows), "table4", PAPER_NAMES, real_data=not ctx.synthetic)
 
 
 def nearest_grid(root: str | Path, dataset: str, actions: list[str], t_out: int,
@@ -267,3 +277,83 @@ def nearest_table(root: str | Path, avail: dict[str, list[str]], protocols: tupl
                                                 "against every action's")
     table = attach_paper(with_aggregates(rows), "zero_velocity", {}, real_data=not is_synthetic(root))
     return table, pd.concat(grids, ignore_index=True)
+
+
+# claim -> (better, worse, table, horizon, actions): the paper's comparisons of its models
+# with the trained baselines (Tables 1 and 2; Table 2 is Table 1(b)'s first frames on its
+# three actions)
+CLAIMS = {
+    "SkelNet beats RRNN (long-term)": ("SkelNet", "RRNN", "Table 1(a)", LONG, None),
+    "SkelNet beats CSS (long-term)": ("SkelNet", "CSS", "Table 1(a)", LONG, None),
+    "SkelNet beats RRNN (short-term)": ("SkelNet", "RRNN", "Table 1(b)", SHORT, None),
+    "SkelNet is comparable with CSS (short-term)": ("SkelNet", "CSS", "Table 1(b)", SHORT, None),
+    "Skel-TNet beats RRNN (short-term)": ("Skel-TNet", "RRNN", "Table 1(b)", SHORT, None),
+    "Skel-TNet beats CSS (short-term)": ("Skel-TNet", "CSS", "Table 1(b)", SHORT, None),
+    "SkelNet beats RRNN (Table 2 actions)": ("SkelNet", "RRNN", "Table 2", SHORT, TABLE2_ACTIONS),
+    "SkelNet beats CSS (Table 2 actions)": ("SkelNet", "CSS", "Table 2", SHORT, TABLE2_ACTIONS),
+}
+
+
+def ours_evaluations(ctx: Context, protocols: tuple[str, ...]) -> dict[tuple, dict]:
+    """(model, t_out, protocol) -> Side of SkelNet (every headline seed) and Skel-TNet."""
+    out = {}
+    for t_out, table in ((LONG, "table1a_test_selection"), (SHORT, "table1b")):
+        runs = [r for r in table_runs(table, ctx.avail, ctx.profile) if r.variant == "skelnet"]
+        for protocol in protocols:
+            evals = evaluate_runs(runs, ctx.root, ctx.avail, ctx.profile.iterations, protocol, ctx.device)
+            seeds = sorted({r.seed for r in runs})
+            out[("SkelNet", t_out, protocol)] = side(*[{(r.dataset, a): e for (r, a), e in evals.items()
+                                                        if r.seed == s} for s in seeds])
+    for protocol in protocols:
+        out[("Skel-TNet", SHORT, protocol)] = side(skeltnet_evaluations(ctx, protocol))
+    return out
+
+
+def ledger_rows(ctx: Context, evals: dict[str, dict], ours: dict[tuple, dict]) -> list[dict]:
+    """Tables 1 and 2's comparisons as ledger rows. ``evals``: protocol -> evaluations();
+    ``ours``: ours_evaluations()."""
+    p = ctx.profile
+    budgets = {"SkelNet": f"SkelNet {p.iterations:,}, seeds {list(p.seeds)}",
+               "Skel-TNet": skeltnet_budget_note(ctx), **{m: budget_note(ctx, m) for m in OURS}}
+
+    def baseline(method, t_out):
+        return {pr: side({(d, a): e for (m, d, a, t), e in ev.items() if m == method and t == t_out})
+                for pr, ev in evals.items()}
+    rows = []
+    table2 = [horizon_frame(int(m[:-2])) for m in TABLE2_METRICS]
+    for claim, (better, worse, table, t_out, actions) in CLAIMS.items():
+        metric, frames, paper_metric = f"MoF{t_out}", t_out, None
+        if table == "Table 2":  # the mean over its five printed horizons, ours and the paper's
+            metric, frames, paper_metric = "mean of 80-400 ms", table2, TABLE2_METRICS
+        zero = baseline(ZV, t_out)
+        b = Method(OURS.get(better, f"{better} (ours)"), better, budgets[better],
+                   {pr: s for (m, t, pr), s in ours.items() if m == better and t == t_out})
+        w = Method(OURS[worse], worse, budgets[worse], baseline(worse, t_out))
+        for dataset in (d for d in ("h36m", "cmu") if ctx.avail.get(d) and (actions is None or d == "h36m")):
+            have = any(k[0] == dataset for s in w.sides.values() for k in s)
+            why = "" if have else f"{worse} is not trained at T = {t_out} on {dataset} in the {p.name} profile"
+            rows.append(compare(claim, table, dataset, metric, b, w, zero, "08", frames=frames,
+                                paper_metric=paper_metric, actions=actions, why=why))
+    return rows
+
+
+def noise_ledger_rows(ctx: Context, noisy: dict[str, dict], skelnet: dict[str, dict]) -> list[dict]:
+    """Table 4's comparisons (SkelNet against CSS and RRNN at each noise level) as ledger
+    rows. ``noisy``: protocol -> noise_evaluations(); ``skelnet``: protocol ->
+    studies.robustness_evaluations(ctx, protocol, ("std",))."""
+    p = ctx.profile
+    rows = []
+    for level in NOISE_LEVELS:
+        ours = Method(METHOD, "SkelNet", f"SkelNet {p.study_iterations:,} (Table 4's budget)",
+                      {pr: side(ev[("std", METHOD, level)]) for pr, ev in skelnet.items()})
+        zero = {pr: side(ev[(ZV, level)]) for pr, ev in noisy.items() if (ZV, level) in ev}
+        for method in ("CSS", "RRNN"):
+            other = Method(OURS[method], method, budget_note(ctx, method),
+                           {pr: side(ev[(OURS[method], level)]) for pr, ev in noisy.items()
+                            if (OURS[method], level) in ev})
+            for dataset in (d for d in ("h36m", "cmu") if ctx.avail.get(d)):
+                why = ("" if method in p.noise_baselines else
+                       f"{method} is not trained under noise in the {p.name} profile")
+                rows.append(compare(f"SkelNet beats {method} under noise {level}", "Table 4", dataset,
+                                    f"noise {level}", ours, other, zero, "09", why=why))
+    return rows

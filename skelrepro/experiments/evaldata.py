@@ -119,9 +119,11 @@ def split_curve(run: RunConfig, root: str | Path, avail: dict[str, list[str]],
             if snapshot_path(run, did, it).exists():
                 predict = run_predictor(run, did, it, device)
                 value = np.mean([evaluate(data[a], a, split, t_out, predict).summary()[metric] for a in actions])
-                rows.append(dict(label=label, split=split, iteration=it, action="average", value=value))
+                rows.append(dict(label=label, split=split, iteration=it, action="average", metric=metric,
+                                 value=value))
         value = np.mean([evaluate(data[a], a, split, t_out, zero_velocity).summary()[metric] for a in actions])
-        rows.append(dict(label=ZERO_VELOCITY, split=split, iteration=None, action="average", value=value))
+        rows.append(dict(label=ZERO_VELOCITY, split=split, iteration=None, action="average", metric=metric,
+                         value=value))
     return pd.DataFrame(rows)
 
 

@@ -11,10 +11,13 @@ import pandas as pd
 from skelrepro.data.manifest import data_id
 from skelrepro.data.parts import get_partition
 from skelrepro.data.synthetic import is_synthetic
+from skelrepro.eval.compare import side
 from skelrepro.eval.evaluation import evaluate
-from skelrepro.experiments.evaldata import (evaluate_runs, run_eval_data, run_predictor,
+from skelrepro.experiments.claims import Method, compare
+from skelrepro.experiments.evaldata import (eval_data, evaluate_runs, run_eval_data, run_predictor,
                                             zero_velocity_rows)
 from skelrepro.models.skelnet import FAMILY as SKELNET
+from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.reporting import paper as paper_numbers
 from skelrepro.reporting.export import rescore
 from skelrepro.reporting.names import METHOD, PER_ACTION, ZERO_VELOCITY, method_of
@@ -122,10 +125,49 @@ def mean_abs_delta(df: pd.DataFrame, method: str = METHOD) -> dict[str, float]:
     return {d: round(float(g["delta"].abs().mean()), 3) for d, g in sel.groupby("dataset", sort=False)}
 
 
+def closeness(tables: dict[str, pd.DataFrame | None], method: str = METHOD) -> pd.DataFrame:
+    """Per table and dataset (srnn8): mean |ours - paper| over the actions with a published
+    number, and how many actions that is."""
+    rows = []
+    for name, df in tables.items():
+        if df is None:
+            continue
+        sel = df[(df["protocol"] == "srnn8") & (df["method"] == method)
+                 & ~df["action"].isin(["average", "std"]) & df["delta"].notna()]
+        for dataset, g in sel.groupby("dataset", sort=False):
+            rows.append({"table": name, "dataset": dataset, "actions": g["action"].nunique(),
+                         "mean |ours - paper|": round(float(g["delta"].abs().mean()), 3)})
+    return pd.DataFrame(rows, columns=["table", "dataset", "actions", "mean |ours - paper|"])
+
+
+def ledger_rows(ctx, iteration: int) -> list[dict]:
+    """Figure 2's claim, the one this notebook measures on its own: on long-term eating the
+    branches lower the error of the complete pose (SkelNet against w/o branches)."""
+    if not ctx.has("h36m", "eating"):
+        return []
+    pair = {r.variant: r for r in ctx.runs("figure2") if r.seed == ctx.profile.seeds[0]}
+    sides = {}
+    for protocol in ctx.profile.protocols:
+        for variant, run in pair.items():
+            predict = run_predictor(run, ctx.data_id, iteration, ctx.device)
+            ev = evaluate(run_eval_data(run, ctx.root, "eating"), "eating", protocol, run.t_out, predict)
+            sides.setdefault(variant, {})[protocol] = side({("h36m", "eating"): ev})
+        zv = evaluate(eval_data("h36m", ctx.root, "eating"), "eating", protocol, pair["skelnet"].t_out,
+                      zero_velocity)
+        sides.setdefault("zero", {})[protocol] = side({("h36m", "eating"): zv})
+    budget = f"SkelNet {iteration:,}, seed {ctx.profile.seeds[0]}"
+    better = Method(METHOD, None, budget, sides["skelnet"])
+    worse = Method("w/o branches (ours)", None, budget, sides["no_branches"])
+    return [compare("branches lower the error (long-term eating, Figure 2)", "Figure 2", "h36m",
+                    "MoF25", better, worse, sides["zero"], "02")]
+
+
 def training_logs(runs: list[RunConfig], root: str | Path) -> dict[str, pd.DataFrame]:
+    """The training logs of the first seed's runs (the other seeds train the same way)."""
     did = data_id(root)
     out = {}
-    for run in runs:
+    first = min((r.seed for r in runs), default=0)
+    for run in (r for r in runs if r.seed == first):
         path = run_dir(run, did) / "log.csv"
         if path.is_file():
             out[f"{run.dataset}/{run.action} T={run.t_out}"] = pd.read_csv(path)

@@ -30,7 +30,7 @@ TABLE3 = {
     "SkelNet UD": "ud",
     "SkelNet LR": "lr",
 }
-# Our extra rows: where the official code and the paper's text disagree (PROTOCOL §9 #1, #2)
+# Our extra rows: where the official code and the paper's text disagree (docs/deviations.md)
 TABLE3_EXTRA = {
     "paper widths 64-128-64 (ours)": "paper_widths",
     "no act./dropout after the shared layer (ours)": "no_final_act",

@@ -15,7 +15,9 @@ from functools import partial
 import numpy as np
 import pandas as pd
 
+from skelrepro.eval.compare import side
 from skelrepro.eval.evaluation import evaluate
+from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
 from skelrepro.experiments.evaldata import run_actions, run_eval_data, run_predictor, split_curve
 from skelrepro.experiments.plan import CRNN_CURVE_RUN, SHORT, skeltnet_runs
@@ -107,7 +109,7 @@ def table5(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
             for r in _rows(ctx, (*labels, ZV), ev, protocol, SHORT, ("MoF10",))]
     # the paper prints three actions per dataset and its average over all of them
     return attach_paper(with_aggregates(rows), "table5", {OURS[k]: k for k in labels},
-                        real_data=not ctx.synthetic, published_averages=True)
+                        real_data=not ctx.synthetic)
 
 
 def table6(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
@@ -125,7 +127,7 @@ def table6(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
              for d in datasets for label in JOINTLY]
     df = pd.concat([df, pd.DataFrame(extra)], ignore_index=True)  # rows in the paper's order
     names = {**{OURS[k]: k for k in labels}, **{k: k for k in JOINTLY}}
-    return attach_paper(df, "table6", names, real_data=not ctx.synthetic, published_averages=True)
+    return attach_paper(df, "table6", names, real_data=not ctx.synthetic)
 
 
 def horizon_curves(evals: dict, labels: tuple[str, ...], t_out: int = SHORT) -> pd.DataFrame:
@@ -200,3 +202,52 @@ def export(ctx: Context, evals: dict, t_out: int) -> list:
              for (label, d, a, t), ev in evals.items() if label == "Skel-TNet" and t == t_out}
     table = "table1b_skeltnet" if t_out == SHORT else "table1a_skeltnet"
     return export_predictions(pairs, ctx.out_dir, table, method=OURS["Skel-TNet"])
+
+
+# claim -> (better, worse, paper table): Table 1(b)'s against SkelNet, Table 5's two losses,
+# Table 6's ablations; each on both datasets
+CLAIMS = {
+    "Skel-TNet beats SkelNet (short-term)": ("Skel-TNet", "SkelNet", "Table 1(b)"),
+    "the converging loss beats the sampling-based loss": ("C-RNN", "C-RNN (sampling-based loss)", "Table 5"),
+    "Skel-TNet beats w/o T": ("Skel-TNet", "w/o T", "Table 6"),
+    "Skel-TNet beats w/o S": ("Skel-TNet", "w/o S", "Table 6"),
+    "Skel-TNet beats w/o M": ("Skel-TNet", AVERAGE, "Table 6"),
+}
+
+
+def _side_budget(ctx: Context, label: str) -> str:
+    p = ctx.profile
+    if label == "SkelNet":
+        return f"SkelNet {p.budget('skelnet'):,}"
+    if label.startswith("C-RNN"):
+        return f"C-RNN {iterations_note(p, 'crnn')}"
+    if label == AVERAGE:
+        return "nothing trained: the spatial SkelNet and the C-RNN averaged"
+    return budget_note(ctx)
+
+
+def ledger_rows(ctx: Context, evals: dict[str, dict]) -> list[dict]:
+    """This notebook's comparisons as ledger rows (short-term, MoF10)."""
+    def sides(label):
+        return {p: side({(d, a): e for (lab, d, a, t), e in ev.items() if lab == label and t == SHORT})
+                for p, ev in evals.items()}
+    paper = {AVERAGE: "w/o M"}
+    zero = sides(ZV)
+    rows = []
+    for claim, (better, worse, table) in CLAIMS.items():
+        for dataset in (d for d in ("h36m", "cmu") if ctx.avail.get(d)):
+            b, w = (Method(OURS[k], paper.get(k, k), _side_budget(ctx, k), sides(k)) for k in (better, worse))
+            rows.append(compare(claim, table, dataset, "MoF10", b, w, zero, "04"))
+    return rows
+
+
+def skeltnet_evaluations(ctx: Context, protocol: str, t_out: int = SHORT) -> dict[tuple, object]:
+    """(dataset, action) -> Evaluation of Skel-TNet alone (for the baselines' comparisons)."""
+    out = {}
+    for (label, dataset, action, t), run in skeltnet_runs(ctx.avail, ctx.profile).items():
+        if label == "Skel-TNet" and t == t_out:
+            predict = run_predictor(run, ctx.data_id, budget(ctx, run), ctx.device)
+            for target in run_actions(run, ctx.avail):
+                out[(dataset, target)] = evaluate(run_eval_data(run, ctx.root, target), target,
+                                                  protocol, t_out, predict)
+    return out

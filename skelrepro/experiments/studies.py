@@ -15,7 +15,9 @@ import numpy as np
 import pandas as pd
 
 from skelrepro.data.parts import get_partition
+from skelrepro.eval.compare import gap, side
 from skelrepro.eval.evaluation import evaluate
+from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
 from skelrepro.experiments.evaldata import eval_data, evaluate_runs
 from skelrepro.experiments.headline import regime_note
@@ -70,7 +72,7 @@ def ablation_table(ctx: Context, evaluations: dict[str, dict[str, dict]], iterat
                 rows += summary_rows(dataset, protocol, label, action, {METRIC: ev.summary()[METRIC]},
                                      LONG, len(ev.windows), (METRIC,), note=note)
     return attach_paper(with_aggregates(rows), "table3", {k: k for k in TABLE3},
-                        real_data=not ctx.synthetic, published_averages=True)
+                        real_data=not ctx.synthetic)
 
 
 def parameter_table(datasets: tuple[str, ...]) -> pd.DataFrame:
@@ -100,26 +102,12 @@ CLAIMS = {
 
 def paired_difference(better: dict, worse: dict, n_boot: int = 2000, seed: int = 0) -> dict:
     """Mean over actions of (worse - better) MoF (at the evaluations' horizon), compared
-    window by window.
+    window by window, with its 95% window-bootstrap interval (compare.gap).
 
-    ``better``/``worse``: {(dataset, action): Evaluation} on the same windows. The 95%
-    interval resamples each action's windows with replacement (paired: the same windows
-    for both), so it measures how much the test windows alone can move the difference;
-    it says nothing about training seeds.
+    ``better``/``worse``: {(dataset, action): Evaluation} on the same windows.
     """
-    rng = np.random.default_rng(seed)
-    keys = sorted(set(better) & set(worse))
-    per_action, boots = [], np.zeros(n_boot)
-    for key in keys:
-        if not np.array_equal(worse[key].windows.starts, better[key].windows.starts):
-            raise ValueError(f"{key}: the two evaluations use different windows")
-        d = worse[key].errors.mean(axis=1) - better[key].errors.mean(axis=1)  # (W,) per window
-        per_action.append(d.mean())
-        boots += d[rng.integers(0, len(d), (n_boot, len(d)))].mean(axis=1)
-    boots /= max(len(keys), 1)
-    lo, hi = np.quantile(boots, [0.025, 0.975])
-    return {"difference": float(np.mean(per_action)), "ci_low": float(lo), "ci_high": float(hi),
-            "actions": len(keys), "windows": len(next(iter(better.values())).windows) if keys else 0}
+    g = gap(side(better), side(worse), n_boot=n_boot, seed=seed)
+    return {k: g[k] for k in ("difference", "ci_low", "ci_high", "actions", "windows")}
 
 
 def claims_table(evaluations: dict[str, dict[str, dict]]) -> pd.DataFrame:
@@ -144,6 +132,21 @@ def claims_view(claims: pd.DataFrame) -> pd.DataFrame:
                                zip(claims.difference, claims.ci_low, claims.ci_high, claims.verdict)])
     return cell.pivot_table(index=["claim", "dataset"], columns="protocol", values="cell",
                             aggfunc="first", sort=False)
+
+
+def ledger_rows(ctx: Context, evaluations: dict[str, dict[str, dict]], iteration: int) -> list[dict]:
+    """Table 3's claims as ledger rows (each row against the one the paper puts it behind
+    or ahead of). ``evaluations``: protocol -> ablation_evaluations()."""
+    budget = budget_note(ctx, iteration)
+    method = lambda label: Method(label, label if label in TABLE3 else None, budget,  # noqa: E731
+                                  {p: side(by[label]) for p, by in evaluations.items() if label in by})
+    zero = {p: side(by[ZV_REFERENCE]) for p, by in evaluations.items() if ZV_REFERENCE in by}
+    rows = []
+    for claim, (better, worse, datasets) in CLAIMS.items():
+        for dataset in (d for d in datasets if ctx.avail.get(d)):
+            rows.append(compare(claim, "Table 3", dataset, METRIC, method(better), method(worse),
+                                zero, "05"))
+    return rows
 
 
 def part_errors(evals: dict, dataset: str) -> pd.DataFrame:
@@ -225,14 +228,14 @@ def robustness_table(ctx: Context, evaluations: dict) -> pd.DataFrame:
                 rows += summary_rows(dataset, protocol, method, action, {f"noise {level}": ev.summary()[METRIC]},
                                      LONG, len(ev.windows), (f"noise {level}",), note=note)
     return attach_paper(with_aggregates(rows), "table4", {method_name("std"): "SkelNet"},
-                        real_data=not ctx.synthetic, published_averages=True)
+                        real_data=not ctx.synthetic)
 
 
 def noise_curves(table: pd.DataFrame, protocol: str = "srnn8") -> pd.DataFrame:
     """Averages per dataset, method and noise level (the figure's data)."""
     sel = table[(table.action == "average") & (table.protocol == protocol)].copy()
     sel["level"] = sel.metric.str.replace("noise ", "").astype(float)
-    return sel[["dataset", "method", "level", "value", "paper"]].reset_index(drop=True)
+    return sel[["dataset", "method", "level", "value", "paper_published"]].reset_index(drop=True)
 
 
 def paper_noise_rows(ctx: Context) -> dict | None:

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
+
+from skelrepro.reporting import claims
+from skelrepro.reporting.tables import AGGREGATES, paper_cell, write_frame
 
 # paper table -> the result tables that hold its rows (notebooks 02-05, 08, 09)
 SOURCES = {
@@ -50,41 +52,54 @@ def load(out_dir: str | Path) -> tuple[dict[str, pd.DataFrame], list[str]]:
 
 
 def cells(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
-    """Every measured number with a published counterpart (one row each, tidy). The
+    """Every number the paper prints that we measured (one row each, tidy): an action's
+    value or a printed average. ``paper`` is what ours is compared with, like with like
+    (the printed number for an action; for an average, the paper's per-action numbers over
+    our actions); a printed average over actions we do not all have has none (NaN). The
     standard deviation over actions is not a cell (it is not a result)."""
+    keep = ["table", "dataset", "method", "group", "action", "metric", "value", "published",
+            "paper", "delta", "source"]
     out = []
     for table, df in tables.items():
-        sel = df[df["paper"].notna() & df["value"].notna() & (df["action"] != "std")]
+        sel = df[df["paper_published"].notna() & df["value"].notna() & (df["action"] != "std")]
         group = GROUPS.get(table)
-        out.append(sel.assign(table=table, group=group if group else sel["method"]))
+        like = sel["paper_published"].where(sel["action"] != "average", sel["paper_our_actions"])
+        out.append(sel.assign(table=table, group=group if group else sel["method"],
+                              published=sel["paper_published"], paper=like))
     if not out:
-        return pd.DataFrame(columns=["table", "dataset", "method", "group", "action", "metric", "value",
-                                     "paper", "delta"])
-    keep = ["table", "dataset", "method", "group", "action", "metric", "value", "paper", "delta", "source"]
+        return pd.DataFrame(columns=keep)
     return pd.concat(out, ignore_index=True)[keep].drop_duplicates(["table", "dataset", "method", "action", "metric"])
 
 
 def verdicts(c: pd.DataFrame) -> pd.DataFrame:
-    """Per table, dataset and method: how many cells, mean |ours - paper|, the share within
-    CLOSE, and the mean signed difference (> 0: ours is worse)."""
+    """Closeness to the paper (not its claims: those are the ledger's), per table, dataset
+    and method: the published cells we measured, how many of them compare like with like,
+    their mean |ours - paper|, the share within CLOSE and the mean signed difference
+    (> 0: ours is worse)."""
     if c.empty:
         return pd.DataFrame()
-    g = c.assign(abs_delta=c["delta"].abs(), close=c["delta"].abs() <= CLOSE)
+    g = c.assign(abs_delta=c["delta"].abs(), close=(c["delta"].abs() <= CLOSE).where(c["delta"].notna()))
     return g.groupby(["table", "dataset", "method"], sort=False).agg(
-        cells=("delta", "size"), mean_abs_delta=("abs_delta", "mean"),
-        within=("close", "mean"), mean_delta=("delta", "mean")).reset_index()
+        published_cells=("published", "size"), compared=("delta", "count"),
+        mean_abs_delta=("abs_delta", "mean"), within=("close", "mean"),
+        mean_delta=("delta", "mean")).reset_index()
 
 
 def verdict_text(c: pd.DataFrame) -> str:
-    """One line per table and dataset over all its cells: how close, and on which side."""
+    """One line per table and dataset over its compared cells: how close, and on which side."""
     if c.empty:
         return "No table with published numbers has been regenerated yet."
     lines = []
     for (table, dataset), grp in c.groupby(["table", "dataset"], sort=False):
-        d = grp["delta"]
-        lines.append(f"- {table}, {dataset}: {len(d)} cells over {grp['method'].nunique()} rows; "
-                     f"mean |ours - paper| {d.abs().mean():.3f}; {(d.abs() <= CLOSE).mean():.0%} "
-                     f"within {CLOSE}; ours above the paper in {(d > 0).sum()} of {len(d)}.")
+        d = grp["delta"].dropna()
+        head = f"- {table}, {dataset}: {len(grp)} published cells over {grp['method'].nunique()} rows"
+        if d.empty:
+            lines.append(f"{head}; none compares like with like (the paper prints averages over "
+                         "actions we do not all have).")
+            continue
+        lines.append(f"{head}, {len(d)} compared like with like; mean |ours - paper| {d.abs().mean():.3f}; "
+                     f"{(d.abs() <= CLOSE).mean():.0%} within {CLOSE}; ours above the paper in "
+                     f"{(d > 0).sum()} of {len(d)}.")
     return "\n".join(lines)
 
 
@@ -92,9 +107,19 @@ def paper_layout(df: pd.DataFrame, dataset: str, protocol: str = "srnn8") -> pd.
     """A table as the paper prints it: methods as rows, (metric, action) as columns, ours
     and the paper's number in each cell as 'ours (paper)'."""
     sel = df[(df["dataset"] == dataset) & (df["protocol"] == protocol)]
-    text = [(f"{v:.3f}" if np.isfinite(v) else "–") + (f" ({p:.2f})" if np.isfinite(p) else "")
-            for v, p in zip(sel["value"].astype(float), sel["paper"].astype(float))]
+    text = ["–" if pd.isna(r.value) else paper_cell(r.value, r.paper_published, r.paper_our_actions,
+                                                     r.action in AGGREGATES) for r in sel.itertuples()]
     sel = sel.assign(cell=text)
     wide = sel.pivot_table(index="method", columns=["metric", "action"], values="cell",
                            aggfunc="first", sort=False)
-    return wide.fillna("")
+    first = [c for c in wide.columns if c[1] in AGGREGATES]  # the averages first
+    return wide[first + [c for c in wide.columns if c not in first]].fillna("")
+
+
+def write_ledger(ctx) -> pd.DataFrame:
+    """The claims ledger from every notebook's ``claims_<NN>`` table: ``claims.csv|md``."""
+    df = claims.gather(ctx.out_dir)
+    folder = ctx.out_dir / "tables"
+    write_frame(df, "claims", ctx.out_dir, ctx.provenance("claims"), title="The claims ledger")
+    (folder / "claims.md").write_text(claims.to_markdown(df))
+    return df

@@ -1,4 +1,4 @@
-"""C-RNN, the temporal half of Skel-TNet (PROTOCOL §6), as the official TensorFlow code builds it.
+"""C-RNN, the temporal half of Skel-TNet (docs/protocol.md#c-rnn), as the official TensorFlow code builds it.
 
 One GRU cell of 1024 units with a zero initial state. It never sees the observed frames
 except the last one (the seed): from there it is fed either its own previous output
@@ -37,7 +37,7 @@ DECODER = (Layer(), Layer(lrelu=LRELU_SLOPE, dropout=True), Layer())
 @dataclass(frozen=True)
 class CRNNConfig:
     """One C-RNN configuration. Defaults: the paper where it states a value, else the
-    official code (PROTOCOL §6, §9)."""
+    official code (docs/protocol.md#c-rnn; where they differ: docs/deviations.md)."""
 
     observed: int = 10  # frames before the targets in a training window (only the last is fed)
     hidden: int = 1024

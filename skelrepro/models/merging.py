@@ -1,4 +1,4 @@
-"""The Merging network of Skel-TNet (PROTOCOL §7): one prediction from a frozen SkelNet's
+"""The Merging network of Skel-TNet (docs/protocol.md#the-merging-network): one prediction from a frozen SkelNet's
 (P_S) and a frozen C-RNN's (P_T) predictions of the same window.
 
     m   = w_s * P_S + w_t * P_T                    (two scalars, both 0.5 at the start)

@@ -1,5 +1,5 @@
 """RRNN, the residual GRU sequence-to-sequence baseline of Martinez et al. (2017), as their
-official TensorFlow code builds it (PROTOCOL §8).
+official TensorFlow code builds it (docs/protocol.md#rrnn).
 
 One GRU cell of 1024 units is shared by the encoder and the decoder ("tied"). The encoder
 reads the first 49 observed frames; the decoder starts from its state, is fed the last

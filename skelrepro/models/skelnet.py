@@ -35,7 +35,8 @@ INIT_SCALE = 0.04  # every weight and bias ~ U(-0.04, 0.04), as the official cod
 
 @dataclass(frozen=True)
 class SkelNetConfig:
-    """One SkelNet variant. Defaults = what the official code ran (PROTOCOL §5, §9)."""
+    """One SkelNet variant. Defaults = what the official code ran (docs/protocol.md#skelnet,
+    docs/deviations.md)."""
 
     partition: str = "five"  # a name in parts.py: five / ud / lr / whole (no branches)
     branch_dims: tuple[int, int, int] = (128, 256, 128)  # paper text: (64, 128, 64)
@@ -47,7 +48,7 @@ class SkelNetConfig:
     prior_dims: tuple[int, int, int] = (1024, 512, 256)
 
 
-# The named configurations of the paper's ablations (Table 3) and §9's flags.
+# The named configurations of the paper's ablations (Table 3) and of docs/deviations.md.
 VARIANTS: dict[str, SkelNetConfig] = {
     "skelnet": SkelNetConfig(),
     "paper_widths": SkelNetConfig(branch_dims=(64, 128, 64)),

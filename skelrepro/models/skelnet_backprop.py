@@ -63,7 +63,7 @@ def loss_and_grad(model: nn.Module, observed: torch.Tensor, target: torch.Tensor
                   l2: float, dropout: dict | None) -> tuple[torch.Tensor, torch.Tensor]:
     """Per-model (loss, mse) of one training rollout, with every parameter's ``.grad`` set.
 
-    loss = MSE(rollout, target) + l2 * sum(0.5 * ||v||^2) (PROTOCOL §5);
+    loss = MSE(rollout, target) + l2 * sum(0.5 * ||v||^2) (docs/protocol.md#skelnet);
     observed (K, B, 50, dim), target (K, B, T, dim); ``dropout`` from ``model.draw_dropout``
     (None: no dropout).
     """

@@ -1,4 +1,4 @@
-"""The published numbers, once, as data (PROTOCOL §10), so every table can show them.
+"""The published numbers, once, as data (docs/protocol.md#the-papers-tables), so every table can show them.
 
 Values are Euler-angle errors in radians. ``lookup`` returns None where the paper has no
 number. Action columns follow specs.H36M_ACTIONS / specs.CMU_ACTIONS order, which is the
@@ -68,7 +68,7 @@ _T3 = {
     "SkelNet UD": (1.19, 0.93), "SkelNet LR": (1.21, 0.94),
 }
 # Table 4: method -> {dataset: values at noise 0.1 / 0.3 / 0.5}; the CMU pair of values per
-# column is assigned CSS then SkelNet (PROTOCOL §10: the extraction is ambiguous there)
+# column is assigned CSS then SkelNet (the extraction is ambiguous there: docs/protocol.md#the-papers-tables)
 _T4 = {
     "RRNN": {"h36m": (1.65, 1.74, 1.87)},
     "CSS": {"h36m": (1.26, 1.50, 1.82), "cmu": (1.03, 1.21, 1.50)},

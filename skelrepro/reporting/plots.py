@@ -1,17 +1,51 @@
 """Figures: skeletons coloured by body part, pose sequences, test windows, error curves."""
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.colors import to_hex
+from matplotlib.ticker import FuncFormatter
 
 from skelrepro.data.parts import get_partition
 from skelrepro.eval.kinematics import SKELETONS, Skeleton, forward_kinematics
 from skelrepro.reporting.provenance import display_path
 
 PART_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd"]
+
+# Lines and points of distinct rows: ten qualitative colours without grey (grey marks the
+# references: zero-velocity levels, the diagonal), combined with 7 markers (coprime with
+# 10, so no (colour, marker) pair repeats before 70 rows) and, from the 11th row on, another
+# line style: no two rows of a figure look the same.
+PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd",
+           "#8c564b", "#e377c2", "#bcbd22", "#17becf", "#000000"]
+MARKERS = ["o", "s", "^", "D", "v", "P", "X"]
+LINESTYLES = ["-", "--", "-."]
+
+
+def row_styles(labels) -> dict[str, dict]:
+    """label -> matplotlib keywords (color, marker, linestyle), distinct for every label,
+    in order of first appearance (the same label keeps its style across panels)."""
+    out = {}
+    for i, label in enumerate(dict.fromkeys(labels)):
+        out[label] = {"color": PALETTE[i % len(PALETTE)], "marker": MARKERS[i % len(MARKERS)],
+                      "linestyle": LINESTYLES[(i // len(PALETTE)) % len(LINESTYLES)]}
+    return out
+
+
+def _metric_label(df: pd.DataFrame, metric: str | None = None) -> str:
+    """The metric a table's values are (its ``metric`` column, or ``metric`` given), for an
+    axis label; "MoF" where neither says which."""
+    if metric:
+        return metric
+    if "metric" in df:
+        names = [str(m) for m in dict.fromkeys(df["metric"].dropna())]
+        if names:
+            return " / ".join(names)
+    return "MoF"
 
 
 def joint_parts(dataset: str) -> np.ndarray:
@@ -105,7 +139,10 @@ def plot_protocol_spread(df: pd.DataFrame, metric: str, title: str = "") -> plt.
         ax.set_xticks(x, d.index, rotation=60, ha="right", fontsize=8)
         ax.set_ylabel(f"{metric} (rad)")
         ax.set_title(f"{dataset}", fontsize=9)
-        ax.legend(fontsize=8)
+    entries = {label: h for ax in axes[0] for h, label in zip(*ax.get_legend_handles_labels())}
+    if entries:  # outside the last panel: no bar under it
+        axes[0][-1].legend(list(entries.values()), list(entries), fontsize=8, loc="upper left",
+                           bbox_to_anchor=(1.01, 1.0), frameon=False)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
@@ -117,43 +154,111 @@ def plot_part_curves(curves: dict[str, dict[str, np.ndarray]], title: str = "") 
     parts = list(curves[methods[0]])
     cols = 3
     rows = int(np.ceil(len(parts) / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 2.8 * rows), squeeze=False)
+    # constrained layout keeps the title clear of the panels' titles, and the legend (below
+    # the panels: matplotlib's "outside upper" legend would share the title's row) off the curves
+    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 2.8 * rows + 0.6), squeeze=False,
+                             layout="constrained")
+    styles = row_styles(methods)
     for ax, part in zip(axes.flat, parts):
         for m in methods:
             c = curves[m][part]
-            ax.plot((np.arange(len(c)) + 1) * 40, c, label=m)
+            ax.plot((np.arange(len(c)) + 1) * 40, c, label=m, color=styles[m]["color"],
+                    linestyle=styles[m]["linestyle"])
         ax.set_title(part.replace("_", " "), fontsize=9)
         ax.set_xlabel("ms")
         ax.set_ylabel("Euler error (rad)")
     for ax in list(axes.flat)[len(parts):]:
         ax.axis("off")
-    axes.flat[0].legend(fontsize=8)
+    _figure_legend(fig, axes.flat[0], fontsize=8)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
     return fig
+
+
+def _figure_legend(fig: plt.Figure, ax, fontsize: float = 8, ncol: int | None = None) -> None:
+    """One legend for all panels, below them (constrained layout keeps it clear of the
+    panels and the figure title)."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="outside lower center", ncol=ncol or min(len(labels), 4),
+                   fontsize=fontsize, frameon=False)
+
+
+SMOOTH_LOGS = 10  # the training curves' running mean, in logged batches
+RUN_NAME = re.compile(r"^(?P<dataset>[^/\s]+)/(?P<action>.+?)\s+T=(?P<t_out>\d+)$")
+
+
+def _run_group(name: str) -> tuple[str, str]:
+    """'h36m/walking T=25' -> ('h36m, T=25 (long-term)', 'walking'); other names: one group."""
+    m = RUN_NAME.match(name)
+    if not m:
+        return "", name
+    horizon = {"25": "long-term", "10": "short-term"}.get(m["t_out"])
+    return f"{m['dataset']}, T={m['t_out']}" + (f" ({horizon})" if horizon else ""), m["action"]
+
+
+def _log_tick(value: float, _pos=None) -> str:
+    """Plain numbers on a log axis, at 1, 2, 3 and 5 times a power of ten only."""
+    if value <= 0:
+        return ""
+    mantissa = round(value / 10 ** np.floor(np.log10(value)), 6)
+    return f"{value:g}" if mantissa in (1, 2, 3, 5) else ""
 
 
 def plot_training_curves(logs: dict[str, pd.DataFrame], title: str = "") -> plt.Figure:
-    fig, ax = plt.subplots(figsize=(6, 3.2))
+    """Training MSE of each run (``logs``: 'dataset/action T=t' -> its log), one panel per
+    dataset and horizon, one line per action (the same action in the same style in every
+    panel), each panel's legend outside it, so that no legend covers a curve."""
+    groups: dict[str, dict[str, pd.DataFrame]] = {}
     for name, log in logs.items():
-        ax.plot(log["iteration"], log["mse"], label=name, lw=1)
-    ax.set_xlabel("iteration")
-    ax.set_ylabel("training MSE (normalized)")
-    ax.set_yscale("log")
-    ax.legend(fontsize=7, ncol=2)
-    ax.set_title(title, fontsize=9)
-    fig.tight_layout()
+        group, label = _run_group(name)
+        groups.setdefault(group, {})[label] = log
+    groups = groups or {"": {}}
+    styles = row_styles(label for runs in groups.values() for label in runs)
+    fig, axes = plt.subplots(len(groups), 1, figsize=(7.5, 0.6 + 2.4 * len(groups)), squeeze=False,
+                             sharex=True, layout="constrained")
+    for ax, (group, runs) in zip(axes[:, 0], groups.items()):
+        for label, log in runs.items():
+            s = styles[label]
+            ax.plot(log["iteration"], log["mse"], lw=0.6, color=s["color"], alpha=0.25)
+            smooth = log["mse"].rolling(SMOOTH_LOGS, min_periods=1, center=True).mean()
+            ax.plot(log["iteration"], smooth, label=label, lw=1.2, color=s["color"],
+                    linestyle=s["linestyle"], marker=s["marker"], ms=3, markevery=0.1)
+        ax.set_yscale("log")
+        ax.yaxis.set_major_formatter(FuncFormatter(_log_tick))
+        ax.yaxis.set_minor_formatter(FuncFormatter(_log_tick))
+        ax.set_ylabel("training MSE\n(normalized)", fontsize=8)
+        ax.tick_params(which="both", labelsize=7)
+        if group:
+            ax.set_title(group, fontsize=9, loc="left")
+        if runs:
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False,
+                      ncol=1 if len(runs) <= 8 else 2, borderaxespad=0.0)
+    axes[-1, 0].set_xlabel(f"iteration (lines: running mean over {SMOOTH_LOGS} logged batches; "
+                           "faint: each logged batch)", fontsize=8)
+    fig.suptitle(title, fontsize=10)
     return fig
+
+
+class FigurePath(type(Path())):
+    """A written figure's path that a notebook shows as the plain path
+    (``results/figures/figure2.png``), not as ``PosixPath('...')``."""
+
+    def __repr__(self) -> str:
+        return self.as_posix()
+
+    def _repr_pretty_(self, p, cycle) -> None:  # IPython's text/plain
+        p.text(self.as_posix())
 
 
 def save(fig: plt.Figure, out_dir: str | Path, name: str) -> Path:
     """Write ``figures/<name>.png``; returns its path relative to the repository where it
-    lies inside it (what a notebook shows, so executed copies carry no machine's layout)."""
+    lies inside it (what a notebook shows, so executed copies carry no machine's layout),
+    as a Path that displays as the plain path."""
     folder = Path(out_dir) / "figures"
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{name}.png"
     fig.savefig(path, dpi=120, bbox_inches="tight")
-    return Path(display_path(path.resolve()))
+    return FigurePath(display_path(path.resolve()))
 
 
 def plot_prediction(observed: np.ndarray, target: np.ndarray, pred: np.ndarray, dataset: str,
@@ -188,28 +293,50 @@ def _method_colour(method: str) -> str:
     return next((c for paper, c in PAPER_COLOURS.items() if method.startswith(paper)), "C0")
 
 
+def _method_colours(methods) -> dict[str, str]:
+    """method -> colour: a paper method's rows (ours and the paper's) in its PAPER_COLOURS
+    colour, zero-velocity in C1, every other method in a colour of its own (PALETTE, none
+    of the former), so two methods never share a colour by accident."""
+    methods = list(dict.fromkeys(methods))
+    fixed = {m: _method_colour(m) for m in methods}
+    fixed = {m: c for m, c in fixed.items()
+             if m.startswith("zero-velocity") or any(m.startswith(k) for k in PAPER_COLOURS)}
+    taken = {to_hex(c) for c in [*fixed.values(), *PAPER_COLOURS.values(), "C1"]}
+    free = iter([c for c in PALETTE if c not in taken] * (len(methods) + 1))
+    return {m: fixed.get(m) or next(free) for m in methods}
+
+
 def plot_noise(curves: pd.DataFrame, paper: dict | None = None, title: str = "") -> plt.Figure:
     """Table 4 as a figure: error against noise level, one panel per dataset, one line per
     method (ours solid, a method's paper row in its colour as dashed markers: ``paper``
-    {dataset: {method: {level: value}}}); the value-as-variance reading dotted."""
+    {dataset: {method: {level: value}}}); the value-as-variance reading dotted. One legend
+    for both panels, below them (it covers no point)."""
     datasets = list(dict.fromkeys(curves["dataset"]))
-    fig, axes = plt.subplots(1, len(datasets), figsize=(5 * len(datasets), 3.6), squeeze=False)
+    paper = paper or {}
+    papers = [m for d in datasets for m in paper.get(d, {})]
+    colours = _method_colours([*curves["method"], *papers])
+    fig, axes = plt.subplots(1, len(datasets), figsize=(5 * len(datasets), 4.2), squeeze=False,
+                             layout="constrained")
+    entries: dict[str, object] = {}
     for ax, dataset in zip(axes[0], datasets):
         sel = curves[curves.dataset == dataset]
         for method, grp in sel.groupby("method", sort=False):
             baseline = method.startswith("zero-velocity")
-            ax.plot(grp.level, grp.value, "s" if baseline else "o", label=method,
-                    color=_method_colour(method), ls=":" if "variance" in method else "-",
-                    alpha=0.6 if "variance" in method else 1.0)
-        for method, values in (paper or {}).get(dataset, {}).items():  # one colour per method
-            ax.plot(list(values), list(values.values()), "x--", color=PAPER_COLOURS.get(method, "C7"),
-                    label=f"{method} (paper)")
+            (line,) = ax.plot(grp.level, grp.value, "s" if baseline else "o", label=method,
+                              color=colours[method], ls=":" if "variance" in method else "-",
+                              alpha=0.6 if "variance" in method else 1.0)
+            entries.setdefault(method, line)
+        for method, values in paper.get(dataset, {}).items():  # one colour per method
+            (line,) = ax.plot(list(values), list(values.values()), "x--", color=colours[method],
+                              label=f"{method} (paper)")
+            entries.setdefault(f"{method} (paper)", line)
         ax.set_title(dataset)
         ax.set_xlabel("noise level (Table 4 value)")
         ax.set_ylabel("long-term MoF (rad)")
-        ax.legend(fontsize=7)
+    if entries:
+        fig.legend(list(entries.values()), list(entries), loc="outside lower center",
+                   ncol=min(len(entries), 3), fontsize=7, frameon=False)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
     return fig
 
 
@@ -219,22 +346,23 @@ def plot_part_grid(curves: dict[str, dict[str, dict[str, np.ndarray]]], title: s
     actions = list(curves)
     methods = list(curves[actions[0]])
     parts = list(curves[actions[0]][methods[0]])
-    fig, axes = plt.subplots(len(actions), len(parts), figsize=(2.6 * len(parts), 1.9 * len(actions)),
-                             squeeze=False, sharex=True)
+    fig, axes = plt.subplots(len(actions), len(parts), figsize=(2.6 * len(parts), 1.9 * len(actions) + 0.6),
+                             squeeze=False, sharex=True, layout="constrained")
+    styles = row_styles(methods)
     for row, action in zip(axes, actions):
         for ax, part in zip(row, parts):
             for m in methods:
                 c = curves[action][m][part]
-                ax.plot((np.arange(len(c)) + 1) * 40, c, label=m, lw=1)
+                ax.plot((np.arange(len(c)) + 1) * 40, c, label=m, lw=1, color=styles[m]["color"],
+                        linestyle=styles[m]["linestyle"])
             ax.tick_params(labelsize=6)
         row[0].set_ylabel(action, fontsize=8)
     for ax, part in zip(axes[0], parts):
         ax.set_title(part.replace("_", " "), fontsize=8)
     for ax in axes[-1]:
         ax.set_xlabel("ms", fontsize=7)
-    axes[0][0].legend(fontsize=6)
+    _figure_legend(fig, axes[0][0], fontsize=8)  # below the panels
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
     return fig
 
 
@@ -258,11 +386,13 @@ def plot_part_gain(gains: dict[str, pd.DataFrame], title: str = "") -> plt.Figur
     return fig
 
 
-def plot_convergence(table: pd.DataFrame, title: str = "") -> plt.Figure:
+def plot_convergence(table: pd.DataFrame, title: str = "", metric: str | None = None) -> plt.Figure:
     """Each row's average long-term MoF at every iteration it was evaluated at (the study
-    snapshots, and the budget check's for its rows), one panel per dataset."""
+    snapshots, and the budget check's for its rows), one panel per dataset. The y label
+    names the table's ``metric`` column (or ``metric``) where there is one."""
     datasets = list(dict.fromkeys(table["dataset"]))
     fig, axes = plt.subplots(1, len(datasets), figsize=(5.5 * len(datasets), 3.8), squeeze=False)
+    styles = row_styles(r for r in table["row"] if not r.startswith("zero-velocity"))
     for ax, dataset in zip(axes[0], datasets):
         sel = table[table.dataset == dataset]
         zv = sel[sel.row.str.startswith("zero-velocity")].average
@@ -271,39 +401,57 @@ def plot_convergence(table: pd.DataFrame, title: str = "") -> plt.Figure:
             if row.startswith("zero-velocity"):  # no training: a level, not a curve
                 ax.axhline(grp.average.iloc[0], color="gray", ls=":", lw=1, label=row)
             elif grp.average.max() > top:
-                ax.plot([], [], "o", label=f"{row} (off scale: {grp.average.min():.2f}+)", ms=3)
+                ax.plot([], [], label=f"{row} (off scale: {grp.average.min():.2f}+)", ms=3, lw=0,
+                        color=styles[row]["color"], marker=styles[row]["marker"])
             else:
-                ax.plot(grp.iteration, grp.average, "o-", label=row, lw=1, ms=3)
+                ax.plot(grp.iteration, grp.average, label=row, lw=1, ms=4, **styles[row])
         ax.set_title(dataset)
-    return _iteration_panels(fig, axes[0], title)
+    name = _metric_label(table, metric)
+    ylabel = "average long-term MoF (rad)" if name == "MoF" else f"average {name} (rad)"
+    return _iteration_panels(fig, axes[0], title, [ylabel] * len(datasets))
 
 
-def _iteration_panels(fig: plt.Figure, axes, title: str) -> plt.Figure:
-    """Label panels of average long-term MoF against training iterations, legend outside."""
-    for ax in axes:
+def _iteration_panels(fig: plt.Figure, axes, title: str, ylabels: list[str]) -> plt.Figure:
+    """Label panels of an error against training iterations (``ylabels``: one per panel);
+    one legend for every panel's lines, outside the last panel."""
+    entries: dict[str, object] = {}
+    for ax, ylabel in zip(axes, ylabels):
         ax.set_xlabel("training iteration")
-        ax.set_ylabel("average long-term MoF (rad)")
-    axes[-1].legend(fontsize=6, bbox_to_anchor=(1.02, 1), loc="upper left")
+        ax.set_ylabel(ylabel)
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            entries.setdefault(label, handle)
+    if entries:
+        axes[-1].legend(list(entries.values()), list(entries), fontsize=6, bbox_to_anchor=(1.02, 1),
+                        loc="upper left")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
 
 
-def plot_split_curves(curve: pd.DataFrame, reference: str, title: str = "") -> plt.Figure:
+SPLIT_NAMES = {"train": "training windows", "val": "validation windows (held out)"}
+
+
+def plot_split_curves(curve: pd.DataFrame, reference: str, title: str = "",
+                      metric: str | None = None) -> plt.Figure:
     """Average MoF over actions against iterations, one panel per split (train / val): how
     well each configuration fits the windows it trained on, and the held-out ones.
-    ``reference`` (a label without iterations, e.g. zero-velocity) is drawn as a level."""
+    ``reference`` (a label without iterations, e.g. zero-velocity) is drawn as a level.
+    The y label names the metric: the table's ``metric`` column, else ``metric``, else "MoF"."""
     avg = curve[curve.action == "average"]
     splits = list(dict.fromkeys(avg["split"]))
+    name = _metric_label(avg, metric)
     fig, axes = plt.subplots(1, len(splits), figsize=(5.5 * len(splits), 3.8), squeeze=False, sharey=True)
+    styles = row_styles(label for label in avg["label"] if label != reference)
     for ax, split in zip(axes[0], splits):
         for label, grp in avg[avg.split == split].groupby("label", sort=False):
             if label == reference:
                 ax.axhline(grp.value.iloc[0], color="gray", ls=":", lw=1, label=label)
             else:
-                ax.plot(grp.iteration, grp.value, "o-", lw=1, ms=3, label=label)
-        ax.set_title({"train": "training windows", "val": "validation windows (held out)"}.get(split, split))
-    return _iteration_panels(fig, axes[0], title)
+                ax.plot(grp.iteration, grp.value, lw=1, ms=4, label=label, **styles[label])
+        ax.set_title(SPLIT_NAMES.get(split, split))
+    ylabels = [f"{name} (rad), {'validation' if s == 'val' else 'training' if s == 'train' else s}"
+               for s in splits]
+    return _iteration_panels(fig, axes[0], title, ylabels)
 
 
 def plot_loss_terms(terms: pd.DataFrame, alpha: float, beta: float, title: str = "") -> plt.Figure:
@@ -325,9 +473,10 @@ def plot_horizon(curves: pd.DataFrame, title: str = "") -> plt.Figure:
     """Error against the predicted frame's time, one line per method, one panel per dataset."""
     datasets = list(dict.fromkeys(curves["dataset"]))
     fig, axes = plt.subplots(1, len(datasets), figsize=(5 * len(datasets), 3.4), squeeze=False)
+    styles = row_styles(curves["method"])
     for ax, dataset in zip(axes[0], datasets):
         for method, grp in curves[curves.dataset == dataset].groupby("method", sort=False):
-            ax.plot(grp["ms"], grp["error"], "o-", ms=3, lw=1, label=method)
+            ax.plot(grp["ms"], grp["error"], ms=3, lw=1, label=method, **styles[method])
         ax.set_title(dataset)
         ax.set_xlabel("ms ahead (nominal 40 ms per frame)")
         ax.set_ylabel("Euler error (rad), mean over actions")
@@ -348,7 +497,7 @@ def plot_merge_weights(weights: pd.DataFrame, title: str = "") -> plt.Figure:
     ax.axhline(0.5, color="gray", ls=":", lw=1)
     ax.set_xticks(x, labels, rotation=60, ha="right", fontsize=7)
     ax.set_ylabel("learned weight (initial 0.5)")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)  # off the bars
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
     return fig
@@ -356,24 +505,32 @@ def plot_merge_weights(weights: pd.DataFrame, title: str = "") -> plt.Figure:
 
 def plot_cells(cells: pd.DataFrame, title: str = "") -> plt.Figure:
     """Ours against the paper's number for every published cell, one point per cell,
-    coloured by method (``group``), one panel per dataset; on the diagonal we reproduce
-    the paper."""
+    coloured by method (``group``; each group its own colour and marker), one panel per
+    dataset; on the diagonal we reproduce the paper. One legend for both panels, below them."""
     datasets = list(dict.fromkeys(cells["dataset"])) or ["h36m"]
-    colours = {g: f"C{i % 10}" for i, g in enumerate(dict.fromkeys(cells["group"]))}
-    fig, axes = plt.subplots(1, len(datasets), figsize=(4.6 * len(datasets), 4.2), squeeze=False)
+    styles = row_styles(cells["group"])
+    fig, axes = plt.subplots(1, len(datasets), figsize=(4.6 * len(datasets), 5.0), squeeze=False,
+                             layout="constrained")
+    entries: dict[str, object] = {}
     for ax, dataset in zip(axes[0], datasets):
         sel = cells[cells.dataset == dataset]
         for group, grp in sel.groupby("group", sort=False):
-            ax.scatter(grp.paper, grp.value, s=14, alpha=0.75, label=group, color=colours[group])
-        both = pd.concat([sel.paper, sel.value]) if len(sel) else pd.Series([0.0, 1.0])
+            entries.setdefault(group, ax.scatter(grp.paper, grp.value, s=16, alpha=0.75, label=group,
+                                                 color=styles[group]["color"],
+                                                 marker=styles[group]["marker"]))
+        both = pd.concat([sel.paper, sel.value]).dropna() if len(sel) else pd.Series([0.0, 1.0])
+        if both.empty:
+            both = pd.Series([0.0, 1.0])
         lo, hi = float(both.min()) * 0.9, float(both.max()) * 1.05
         ax.plot([lo, hi], [lo, hi], color="gray", lw=1, ls="--")
         ax.set_xlim(lo, hi)
         ax.set_ylim(lo, hi)
+        ax.set_aspect("equal")
         ax.set_title(dataset)
         ax.set_xlabel("paper")
         ax.set_ylabel("ours")
-        ax.legend(fontsize=7)
+    if entries:
+        fig.legend(list(entries.values()), list(entries), loc="outside lower center",
+                   ncol=min(len(entries), 3), fontsize=7, frameon=False)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
     return fig

@@ -43,12 +43,19 @@ def display_path(path: str | Path) -> str:
         return path.as_posix()
 
 
+def dirty_sources() -> list[str]:
+    """The library and notebook files that differ from the commit (what a table made now
+    could not be regenerated from)."""
+    out = _git("status", "--porcelain", "--untracked-files=no", "--", "skelrepro", "notebooks")
+    return [line[3:] for line in out.splitlines() if line.strip()]
+
+
 def provenance(profile: str, data_root: str | Path, seeds, started: float, **extra) -> dict:
     """``started``: time.time() when the table's work began."""
-    dirty = _git("status", "--porcelain", "--untracked-files=no", "--", "skelrepro", "notebooks")
     root = Path(data_root)
     return {
-        "commit": (_git("rev-parse", "--short=12", "HEAD") or "unknown") + ("+dirty" if dirty else ""),
+        "commit": _git("rev-parse", "--short=12", "HEAD") or "unknown",
+        "dirty": bool(dirty_sources()),
         # the trainer whose runs made the table: a table older than the current version
         # cannot be regenerated to the same numbers (runs.CODE_VERSION)
         "trainer_code_version": CODE_VERSION,

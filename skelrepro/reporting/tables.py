@@ -1,7 +1,17 @@
 """Results as tidy rows, beside the paper's numbers, written as CSV + Markdown + provenance.
 
-Long form: one row per (dataset, protocol, method, action, metric). ``paper`` holds the
-published number where there is one and ``delta`` = value - paper.
+Long form: one row per (dataset, protocol, method, action, metric). The paper's numbers
+follow one convention, in two labelled columns:
+
+- ``paper_published``: a number exactly as the paper prints it (an action's value, or an
+  average over the paper's full action list);
+- ``paper_our_actions``: on the average/std rows, the paper's per-action numbers
+  aggregated over *our* evaluable actions (empty where the paper prints no per-action
+  numbers).
+
+``delta`` compares like with like: an action's value against its published number, an
+average against ``paper_our_actions``. A published average over actions we do not all
+have gets no delta (it is shown, never subtracted).
 """
 from __future__ import annotations
 
@@ -14,8 +24,12 @@ import pandas as pd
 from skelrepro.eval.metrics import table_aggregate
 from skelrepro.reporting import paper as paper_numbers
 
-COLUMNS = ["dataset", "protocol", "method", "action", "metric", "value", "paper", "delta",
-           "t_out", "n_windows", "note"]
+COLUMNS = ["dataset", "protocol", "method", "action", "metric", "value", "paper_published",
+           "paper_our_actions", "delta", "t_out", "n_windows", "note"]
+PAPER_COLUMNS_NOTE = ("Paper columns: the number the paper prints (an action's value or its "
+                      "all-action average), and on average/std rows the paper's per-action "
+                      "numbers over our actions; delta compares our value with the latter "
+                      "(like with like), and an action's value with its published number.")
 AGGREGATES = ("average", "std")
 CMU_HORIZON_NOTE = ("CMU horizons are frames, labelled as the papers do (frame t = (t + 1) x 40 ms, "
                     "25 fps); the files play faster than that (step periods in "
@@ -47,40 +61,48 @@ def with_aggregates(rows: list[dict]) -> pd.DataFrame:
 
 
 def attach_paper(df: pd.DataFrame, table: str, methods: dict[str, str],
-                 real_data: bool = True, published_averages: bool = False) -> pd.DataFrame:
-    """Fill ``paper``/``delta`` from paper.py; ``methods`` maps our method name to the paper's.
+                 real_data: bool = True) -> pd.DataFrame:
+    """Fill the paper columns from paper.py; ``methods`` maps our method name to the paper's.
 
     Only the srnn8 protocol on the real data is comparable to the papers (256-window rows
-    and synthetic data get none). For ``average``/``std`` the paper column is recomputed
-    over the same actions as ours (the paper averages over all of them; we may have fewer).
-    ``published_averages``: the paper prints only averages (Tables 3, 4): the ``average``
-    row gets the published one, over the paper's full action list (the table says so).
+    and synthetic data get none).
     """
     df = df.copy()
 
     def published(row):
         if not real_data or row["protocol"] != "srnn8" or row["method"] not in methods:
             return np.nan
-        if row["action"] in AGGREGATES and not (published_averages and row["action"] == "average"):
-            return np.nan
         v = paper_numbers.lookup(table, row["dataset"], methods[row["method"]], row["action"], row["metric"])
         return np.nan if v is None else v
 
-    df["paper"] = [published(r) for _, r in df.iterrows()]
-    keys = ["dataset", "protocol", "method", "metric", "t_out"]
-    for key, grp in df.groupby(keys, sort=False):
+    df["paper_published"] = [published(r) for _, r in df.iterrows()]
+    df["paper_our_actions"] = np.nan
+    for _, grp in df.groupby(["dataset", "protocol", "method", "metric", "t_out"], sort=False):
         actions = grp[~grp["action"].isin(AGGREGATES) & grp["value"].notna()]
-        if len(actions) < 2 or actions["paper"].isna().any():
+        if len(actions) < 2 or actions["paper_published"].isna().any():
             continue
-        mean, std = table_aggregate(actions["paper"].tolist())
+        mean, std = table_aggregate(actions["paper_published"].tolist())
         for name, v in (("average", mean), ("std", std)):
-            df.loc[grp.index[grp["action"] == name], "paper"] = v
-    df["delta"] = df["value"] - df["paper"]
+            df.loc[grp.index[grp["action"] == name], "paper_our_actions"] = v
+    aggregate = df["action"].isin(AGGREGATES)
+    df["delta"] = df["value"] - df["paper_published"].where(~aggregate, df["paper_our_actions"])
     for col in COLUMNS:
         if col not in df:
             df[col] = "" if col == "note" else np.nan
     df["note"] = df["note"].fillna("")
     return df[COLUMNS]
+
+
+def paper_cell(value: float, published: float, our_actions: float, aggregate: bool) -> str:
+    """'ours (paper)'. An action: its printed number. An average/std: the paper over our
+    actions, then the printed all-action one ('1.187 (1.15; printed 1.17)'), or the printed
+    one alone where the paper has no per-action numbers ('1.187 (printed 1.17)')."""
+    text = "n/a" if pd.isna(value) else f"{value:.3f}"
+    if not aggregate:
+        return text + ("" if pd.isna(published) else f" ({published:.2f})")
+    parts = ([] if pd.isna(our_actions) else [f"{our_actions:.2f}"]) + \
+            ([] if pd.isna(published) else [f"printed {published:.2f}"])
+    return text + (f" ({'; '.join(parts)})" if parts else "")
 
 
 def to_markdown(df: pd.DataFrame, title: str) -> str:
@@ -91,8 +113,9 @@ def to_markdown(df: pd.DataFrame, title: str) -> str:
         methods = {m for m, _ in columns}
         metrics = {k for _, k in columns}
         header = [k if len(methods) == 1 else m if len(metrics) == 1 else f"{m} {k}" for m, k in columns]
-        cells = {(r.action, r.method, r.metric): ("n/a" if pd.isna(r.value) else f"{r.value:.3f}")
-                 + ("" if pd.isna(r.paper) else f" ({r.paper:.2f})") for r in grp.itertuples()}
+        cells = {(r.action, r.method, r.metric): paper_cell(r.value, r.paper_published, r.paper_our_actions,
+                                                          r.action in AGGREGATES)
+                 for r in grp.itertuples()}
         out += [f"## {dataset} · {protocol} · T={int(t_out)}" + (f" · {next(iter(methods))}" if len(methods) == 1 else ""),
                 "", "| action | " + " | ".join(header) + " |", "|---|" + "---|" * len(columns)]
         for action in dict.fromkeys(grp["action"]):
@@ -102,9 +125,10 @@ def to_markdown(df: pd.DataFrame, title: str) -> str:
         if dataset == "cmu":
             notes[CMU_HORIZON_NOTE] = None
         out += [""] + [f"- {n}" for n in notes] + ([""] if notes else [])
-    out.append("Values: ours (paper), Euler-angle error in radians; the paper column only for "
-               "srnn8 on the real data. average/std: over the actions listed (sample std); their "
-               "paper values are recomputed over the same actions.")
+    out.append("Values: ours (paper), Euler-angle error in radians; the paper's numbers only for "
+               "srnn8 on the real data. average/std: over the actions listed (sample std); in "
+               "brackets the paper's per-action numbers over the same actions, and 'printed' the "
+               "average the paper prints (over all its actions), which is not compared with ours.")
     return "\n".join(out) + "\n"
 
 
@@ -133,8 +157,8 @@ def _atomic_text(path: Path, text: str) -> None:
 def wide(df: pd.DataFrame, dataset: str, protocol: str = "srnn8", with_paper: bool = True) -> pd.DataFrame:
     """Display view: actions x (method, metric), rounded; paper values in brackets."""
     sel = df[(df["dataset"] == dataset) & (df["protocol"] == protocol)].copy()
-    sel["cell"] = [f"{v:.3f}" + ("" if (not with_paper or pd.isna(p)) else f" ({p:.2f})")
-                   for v, p in zip(sel["value"], sel["paper"])]
+    sel["cell"] = [paper_cell(r.value, r.paper_published, r.paper_our_actions, r.action in AGGREGATES)
+                   if with_paper else f"{r.value:.3f}" for r in sel.itertuples()]
     out = sel.pivot_table(index="action", columns=["method", "metric"], values="cell",
                           aggfunc="first", sort=False)
     return out
@@ -144,8 +168,8 @@ def average_view(df: pd.DataFrame, index: tuple[str, ...] = ("method",)) -> pd.D
     """Display view of the ``average`` rows, 'ours (paper)': ``index`` down, the rest of
     (dataset, method, protocol, metric) across; the compact form of Tables 3 and 4."""
     sel = df[df["action"] == "average"].copy()
-    sel["cell"] = [f"{v:.3f}" + ("" if pd.isna(p) else f" ({p:.2f})")
-                   for v, p in zip(sel["value"], sel["paper"])]
+    sel["cell"] = [paper_cell(r.value, r.paper_published, r.paper_our_actions, True)
+                   for r in sel.itertuples()]
     columns = [c for c in ("dataset", "method", "protocol", "metric") if c not in index]
     return sel.pivot_table(index=list(index), columns=columns, values="cell", aggfunc="first",
                            sort=False)

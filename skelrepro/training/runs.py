@@ -25,7 +25,7 @@ POOLED = "all"  # action name of a model trained on every action of the dataset
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """SkelNet's optimisation, as the official code runs it (PROTOCOL §5). Other families
+    """SkelNet's optimisation, as the official code runs it (docs/protocol.md#skelnet). Other families
     own their optimizer (their model config) and read only ``batch_size`` here."""
 
     batch_size: int = 16

@@ -1,0 +1,93 @@
+"""Is a results folder one consistent regeneration? The checks a reader would otherwise
+make by hand: one commit, trainer version, data and profile behind every table, published
+from committed sources; no machine's paths; executed notebooks that ran today's sources.
+"""
+from __future__ import annotations
+
+import json
+import re
+import tempfile
+from pathlib import Path
+
+from skelrepro.reporting.provenance import REPO
+
+# what must agree across every provenance file of one regeneration
+SHARED = ("commit", "trainer_code_version", "data", "profile")
+TEXT_SUFFIXES = {".csv", ".md", ".json", ".ipynb", ".txt", ".svg"}
+
+
+def machine_paths(extra: tuple[str | Path, ...] = ()) -> list[str]:
+    """The absolute folders no result may name: home, working, temporary, the checkout and
+    the folder it sits in (where a data folder beside it lives)."""
+    roots = {Path.home(), Path.cwd(), Path(tempfile.gettempdir()), REPO, REPO.parent, *map(Path, extra)}
+    return sorted({str(p.resolve()) for p in roots if str(p.resolve()) != "/"}, key=len, reverse=True)
+
+
+def provenance_problems(out_dir: Path) -> list[str]:
+    problems, seen = [], {}
+    for path in sorted((out_dir / "tables").glob("*.provenance.json")):
+        try:
+            prov = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            problems.append(f"{path.name}: unreadable ({exc})")
+            continue
+        if prov.get("dirty", False) or str(prov.get("commit", "")).endswith("+dirty"):
+            problems.append(f"{path.name}: made from a tree with uncommitted changes")
+        if missing := [k for k in SHARED if prov.get(k) is None]:
+            problems.append(f"{path.name}: records no {', '.join(missing)}")
+        for key in SHARED:
+            seen.setdefault(key, {}).setdefault(str(prov.get(key)), []).append(path.name)
+    for key, values in seen.items():
+        if len(values) > 1:
+            parts = "; ".join(f"{v} ({len(names)} files, e.g. {names[0]})" for v, names in values.items())
+            problems.append(f"provenance disagrees on {key}: {parts}")
+    return problems
+
+
+def path_problems(out_dir: Path, forbidden: list[str]) -> list[str]:
+    problems = []
+    if not forbidden:
+        return problems
+    pattern = re.compile("|".join(re.escape(p) + r"(?=[/\\\"'\s,)]|$)" for p in forbidden))
+    for path in sorted(out_dir.rglob("*")):
+        if not path.is_file() or path.suffix not in TEXT_SUFFIXES:
+            continue
+        text = path.read_text(errors="replace")
+        if m := pattern.search(text):
+            problems.append(f"{path.relative_to(out_dir)}: names the absolute path {m.group(0)}")
+    return problems
+
+
+def code_cells(path: Path) -> list[str]:
+    """A notebook's code cells, papermill's injected parameters left out."""
+    nb = json.loads(path.read_text())
+    return ["".join(c["source"]) if isinstance(c["source"], list) else c["source"]
+            for c in nb["cells"] if c["cell_type"] == "code"
+            and "injected-parameters" not in c.get("metadata", {}).get("tags", [])]
+
+
+def notebook_problems(out_dir: Path, sources: Path) -> list[str]:
+    problems = []
+    for executed in sorted((out_dir / "executed").glob("*.ipynb")):
+        source = sources / executed.name
+        if not source.is_file():
+            problems.append(f"executed/{executed.name}: no notebook of that name in {sources.name}/")
+        elif code_cells(executed) != code_cells(source):
+            problems.append(f"executed/{executed.name}: its code differs from {sources.name}/{executed.name}")
+    return problems
+
+
+def audit(out_dir: str | Path, sources: str | Path = REPO / "notebooks",
+          forbidden: list[str] | None = None) -> list[str]:
+    """Every inconsistency found in ``out_dir`` (empty: one clean regeneration)."""
+    out_dir = Path(out_dir)
+    forbidden = machine_paths() if forbidden is None else forbidden
+    return (provenance_problems(out_dir) + path_problems(out_dir, forbidden)
+            + notebook_problems(out_dir, Path(sources)))
+
+
+if __name__ == "__main__":  # python -m skelrepro.reporting.audit [results]
+    import sys
+    found = audit(sys.argv[1] if len(sys.argv) > 1 else REPO / "results")
+    print("\n".join(found) or "consistent")
+    sys.exit(1 if found else 0)

@@ -1,0 +1,139 @@
+"""The claims ledger: one row per comparison the paper draws, with its verdict here.
+
+Each notebook writes the comparisons it can measure as ``tables/claims_<NN>.csv`` (rows
+built by ``row``); the summary notebook gathers them into ``tables/claims.csv|md`` from
+the tables alone, and the README's "claims at a glance" is generated from that.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from skelrepro.eval.compare import verdict
+
+COLUMNS = ["claim", "table", "dataset", "metric", "better", "worse", "paper_difference", "paper_over",
+           "ours_8", "ours_256", "ci_low", "ci_high", "seeds", "seed_sd", "seed_min", "seed_max",
+           "budget_better", "budget_worse", "better_ahead_of_zv", "worse_ahead_of_zv", "actions",
+           "verdict", "why", "notebook"]
+VERDICTS = ("holds", "contradicted", "unresolved")
+README_BEGIN, README_END = "<!-- claims:begin -->", "<!-- claims:end -->"
+
+
+def row(claim: str, table: str, dataset: str, metric: str, better: str, worse: str, *,
+        paper_difference: float, paper_over: str, srnn8: dict | None, win256: dict | None,
+        budgets: tuple[str, str], ahead: tuple[float, float], notebook: str, why: str = "") -> dict:
+    """One ledger row. ``srnn8``/``win256``: compare.gap on each protocol (None: not
+    measured); ``ahead``: how far each side is ahead of zero-velocity on 256 windows
+    (zero-velocity's error minus the side's); ``why``: forces an unresolved verdict (a side
+    this profile does not train)."""
+    g = win256 or {}
+    v, reason = ("unresolved", why) if why else verdict(g, ahead)
+    return dict(claim=claim, table=table, dataset=dataset, metric=metric, better=better, worse=worse,
+                paper_difference=paper_difference, paper_over=paper_over,
+                ours_8=(srnn8 or {}).get("difference", np.nan), ours_256=g.get("difference", np.nan),
+                ci_low=g.get("ci_low", np.nan), ci_high=g.get("ci_high", np.nan),
+                seeds=g.get("seeds", 0), seed_sd=g.get("seed_sd", np.nan),
+                seed_min=g.get("seed_min", np.nan), seed_max=g.get("seed_max", np.nan),
+                budget_better=budgets[0], budget_worse=budgets[1],
+                better_ahead_of_zv=ahead[0], worse_ahead_of_zv=ahead[1],
+                actions=g.get("actions", 0), verdict=v, why=reason, notebook=notebook)
+
+
+def frame(rows: list[dict]) -> pd.DataFrame:
+    return pd.DataFrame(rows, columns=COLUMNS)
+
+
+def _num(v: float, fmt: str = "+.3f") -> str:
+    return "–" if pd.isna(v) else format(v, fmt)
+
+
+def sentence(r) -> str:
+    """One row in words."""
+    paper = ("the paper does not print both" if pd.isna(r.paper_difference) else
+             f"the paper has {r.worse} {_num(r.paper_difference, '+.2f')} behind {r.better} ({r.paper_over})")
+    if pd.isna(r.ours_256):
+        ours = "we did not measure it"
+    else:
+        ours = (f"ours {_num(r.ours_256)} on 256 windows [{_num(r.ci_low)}, {_num(r.ci_high)}], "
+                f"{_num(r.ours_8)} on the paper's 8")
+        if r.seeds > 1:
+            ours += f", seed sd {_num(r.seed_sd, '.3f')} over {int(r.seeds)} seeds"
+    why = f" ({r.why})" if isinstance(r.why, str) and r.why else ""
+    return f"{r.claim} ({r.dataset}): {paper}; {ours}. **{r.verdict}**{why}."
+
+
+def gather(out_dir: str | Path) -> pd.DataFrame:
+    """Every notebook's comparisons (``tables/claims_*.csv``), in notebook order."""
+    paths = sorted((Path(out_dir) / "tables").glob("claims_[0-9][0-9].csv"))
+    frames = [pd.read_csv(p, keep_default_na=True) for p in paths]
+    frames = [f for f in frames if not f.empty]
+    if not frames:
+        return frame([])
+    df = pd.concat(frames, ignore_index=True)
+    df["why"] = df["why"].fillna("")
+    return df[COLUMNS]
+
+
+def counts(ledger: pd.DataFrame) -> dict[str, int]:
+    return {v: int((ledger["verdict"] == v).sum()) for v in VERDICTS}
+
+
+def view(ledger: pd.DataFrame) -> pd.DataFrame:
+    """The ledger for reading: rounded, the budgets and zero-velocity margins kept."""
+    out = ledger.copy()
+    for col in ("paper_difference", "ours_8", "ours_256", "ci_low", "ci_high", "seed_sd",
+                "better_ahead_of_zv", "worse_ahead_of_zv"):
+        out[col] = out[col].round(3)
+    out["256 windows [95%]"] = [f"{_num(d)} [{_num(lo)}, {_num(hi)}]" for d, lo, hi in
+                               zip(out.ours_256, out.ci_low, out.ci_high)]
+    keep = ["claim", "table", "dataset", "better", "worse", "paper_difference", "ours_8",
+            "256 windows [95%]", "seed_sd", "budget_better", "budget_worse", "better_ahead_of_zv",
+            "worse_ahead_of_zv", "verdict", "why"]
+    return out[keep]
+
+
+def markdown_grid(df: pd.DataFrame) -> str:
+    """A whole frame as a Markdown table (nothing truncated)."""
+    lines = ["| " + " | ".join(map(str, df.columns)) + " |", "|" + "---|" * len(df.columns)]
+    lines += ["| " + " | ".join("" if pd.isna(x) else str(x) for x in r) + " |" for r in df.itertuples(index=False)]
+    return "\n".join(lines)
+
+
+def to_markdown(ledger: pd.DataFrame) -> str:
+    c = counts(ledger)
+    lines = ["# The claims ledger", "",
+             f"{len(ledger)} comparisons the paper draws: {c['holds']} hold, {c['contradicted']} "
+             f"are contradicted, {c['unresolved']} are unresolved here.", "",
+             "Differences are worse minus better in mean Euler error (radians) over the horizon, "
+             "averaged over the actions both sides have (> 0: the paper's order). The paper's "
+             "difference is over the same actions where it prints per-action numbers, else over "
+             "its printed all-action averages. Holds: the 95% window-bootstrap interval on 256 "
+             "windows lies above 0 and so does every seed's difference; contradicted: below 0; "
+             "a side that is not ahead of zero-velocity at its budget leaves the row unresolved.", ""]
+    lines += [markdown_grid(view(ledger)), "", "In words:", ""] + [f"- {sentence(r)}" for r in ledger.itertuples()]
+    return "\n".join(lines) + "\n"
+
+
+def glance(ledger: pd.DataFrame) -> str:
+    """The README's block: the verdict counts, then one line per claim (its datasets)."""
+    c = counts(ledger)
+    lines = [README_BEGIN, "",
+             f"{len(ledger)} comparisons the paper draws, checked on 256 test windows and across "
+             f"seeds: **{c['holds']} hold, {c['contradicted']} contradicted, {c['unresolved']} "
+             "unresolved** ([`results/tables/claims.md`](results/tables/claims.md)).", "",
+             "| claim | table | verdict per dataset |", "|---|---|---|"]
+    for (claim, table), grp in ledger.groupby(["claim", "table"], sort=False):
+        per = ", ".join(f"{r.dataset}: {r.verdict}" + (f" ({r.why})" if r.why else "") for r in grp.itertuples())
+        lines.append(f"| {claim} | {table} | {per} |")
+    return "\n".join(lines + ["", README_END])
+
+
+def with_glance(readme: str, ledger: pd.DataFrame) -> str:
+    """``readme`` with its claims block replaced by ``glance(ledger)``."""
+    if README_BEGIN not in readme or README_END not in readme:
+        raise ValueError(f"the README has no {README_BEGIN} ... {README_END} block")
+    head, rest = readme.split(README_BEGIN, 1)
+    _, tail = rest.split(README_END, 1)
+    return head + glance(ledger) + tail

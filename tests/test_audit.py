@@ -1,0 +1,58 @@
+"""The consistency check of a results folder finds each kind of inconsistency."""
+import json
+
+import nbformat
+
+from skelrepro.reporting.audit import audit
+
+PROV = {"commit": "abc", "dirty": False, "trainer_code_version": 2, "data": "manifest-1",
+        "profile": "cpu", "data_path": "../shared/data"}
+
+
+def _notebook(path, code, injected=None):
+    nb = nbformat.v4.new_notebook()
+    if injected is not None:
+        nb.cells.append(nbformat.v4.new_code_cell(injected, metadata={"tags": ["injected-parameters"]}))
+    nb.cells += [nbformat.v4.new_markdown_cell("text"), nbformat.v4.new_code_cell(code)]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    nbformat.write(nb, path)
+
+
+def _folder(tmp_path, **changes):
+    out, sources = tmp_path / "results", tmp_path / "notebooks"
+    (out / "tables").mkdir(parents=True)
+    for name in ("table1a", "table3"):
+        prov = {**PROV, **changes.get(name, {})}
+        (out / "tables" / f"{name}.provenance.json").write_text(json.dumps(prov))
+        (out / "tables" / f"{name}.csv").write_text("a,b\n1,2\n")
+    _notebook(sources / "02_skelnet.ipynb", "x = 1")
+    _notebook(out / "executed" / "02_skelnet.ipynb", changes.get("code", "x = 1"), injected="profile = 'cpu'")
+    return out, sources
+
+
+def test_one_clean_regeneration_passes(tmp_path):
+    out, sources = _folder(tmp_path)
+    assert audit(out, sources, forbidden=["/home/someone"]) == []
+
+
+def test_provenance_that_disagrees_or_is_dirty_or_incomplete_fails(tmp_path):
+    out, sources = _folder(tmp_path, table3={"trainer_code_version": 1, "dirty": True})
+    found = audit(out, sources, forbidden=[])
+    assert any("disagrees on trainer_code_version" in p for p in found)
+    assert any(p.startswith("table3.provenance.json: made from a tree with uncommitted") for p in found)
+    out, sources = _folder(tmp_path / "b", table1a={"profile": None})
+    assert any("table1a.provenance.json: records no profile" in p for p in audit(out, sources, forbidden=[]))
+
+
+def test_an_absolute_path_anywhere_fails(tmp_path):
+    out, sources = _folder(tmp_path)
+    (out / "tables" / "table1a.md").write_text("data from /home/someone/data/h36m, fine otherwise\n")
+    (out / "tables" / "other.md").write_text("/home/someonelse is another folder\n")
+    found = audit(out, sources, forbidden=["/home/someone"])
+    assert found == ["tables/table1a.md: names the absolute path /home/someone"]
+
+
+def test_an_executed_notebook_whose_code_differs_from_its_source_fails(tmp_path):
+    out, sources = _folder(tmp_path, code="x = 2")
+    assert audit(out, sources, forbidden=[]) == [
+        "executed/02_skelnet.ipynb: its code differs from notebooks/02_skelnet.ipynb"]

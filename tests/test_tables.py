@@ -1,0 +1,45 @@
+"""The paper's numbers in two labelled columns, and deltas that compare like with like."""
+import numpy as np
+
+from skelrepro.reporting.tables import attach_paper, summary_rows, to_markdown, with_aggregates
+
+
+def _table(actions, values, table="table1a", metric="MoF25", dataset="h36m"):
+    rows = []
+    for a, v in zip(actions, values):
+        rows += summary_rows(dataset, "srnn8", "SkelNet (ours)", a, {metric: v}, 25, 8)
+    return attach_paper(with_aggregates(rows), table, {"SkelNet (ours)": "SkelNet"})
+
+
+def test_an_average_is_compared_over_our_actions_and_the_printed_one_is_shown_beside():
+    # the paper's SkelNet, Table 1(a): walking 0.69, eating 0.77; it prints 1.17 over 15 actions
+    df = _table(["walking", "eating"], [0.70, 0.80]).set_index("action")
+    assert df.loc["walking", "paper_published"] == 0.69 and np.isnan(df.loc["walking", "paper_our_actions"])
+    assert abs(df.loc["walking", "delta"] - 0.01) < 1e-12
+    assert df.loc["average", "paper_published"] == 1.17
+    assert abs(df.loc["average", "paper_our_actions"] - 0.73) < 1e-12
+    assert abs(df.loc["average", "delta"] - (0.75 - 0.73)) < 1e-12  # not 0.75 - 1.17
+    md = to_markdown(df.reset_index(), "t")
+    assert "| average | 0.750 (0.73; printed 1.17) |" in md
+
+
+def test_a_printed_average_without_per_action_numbers_gets_no_delta():
+    # Table 3 prints only all-action averages: shown, never subtracted from ours
+    rows = []
+    for a, v in (("walking", 1.0), ("eating", 1.2)):
+        rows += summary_rows("h36m", "srnn8", "full", a, {"MoF25": v}, 25, 8)
+    df = attach_paper(with_aggregates(rows), "table3", {"full": "full"}).set_index("action")
+    assert df.loc["average", "paper_published"] == 1.17
+    assert np.isnan(df.loc["average", "paper_our_actions"]) and np.isnan(df.loc["average", "delta"])
+    assert "| average | 1.100 (printed 1.17) |" in to_markdown(df.reset_index(), "t")
+
+
+def test_256_windows_and_synthetic_data_get_no_paper_number():
+    rows = summary_rows("h36m", "win256", "SkelNet (ours)", "walking", {"MoF25": 0.7}, 25, 256)
+    df = attach_paper(with_aggregates(rows), "table1a", {"SkelNet (ours)": "SkelNet"})
+    assert df[["paper_published", "paper_our_actions", "delta"]].isna().all().all()
+    df = _table(["walking"], [0.7]).pipe(lambda d: d)  # real data, srnn8: has one
+    assert df["paper_published"].notna().any()
+    rows = summary_rows("h36m", "srnn8", "SkelNet (ours)", "walking", {"MoF25": 0.7}, 25, 8)
+    df = attach_paper(with_aggregates(rows), "table1a", {"SkelNet (ours)": "SkelNet"}, real_data=False)
+    assert df["paper_published"].isna().all()
