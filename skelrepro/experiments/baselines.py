@@ -30,10 +30,10 @@ from skelrepro.experiments.evaldata import (eval_data, evaluate_runs, run_eval_d
 from skelrepro.experiments.plan import (BASELINES, CURVE_RUNS, LONG, NOISE_LEVELS, SHORT,
                                         TABLE2_ACTIONS, baseline_noise_runs, baseline_runs,
                                         noise_std, table_runs)
-from skelrepro.experiments.skeltnet import budget_note as skeltnet_budget_note
-from skelrepro.experiments.skeltnet import skeltnet_evaluations
 from skelrepro.experiments.rows import LAST_MODEL, horizon_table, iterations_note, method_rows
 from skelrepro.experiments.rows import table2 as rows_table2
+from skelrepro.experiments.skeltnet import budget_note as skeltnet_budget_note
+from skelrepro.experiments.skeltnet import skeltnet_evaluations
 from skelrepro.models import css
 from skelrepro.models.nearest import (GRID_K, GRID_MATCH, Choice, choose, library_ids,
                                       nearest_neighbour, validation_grid)
