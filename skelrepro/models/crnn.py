@@ -36,8 +36,9 @@ DECODER = (Layer(), Layer(lrelu=LRELU_SLOPE, dropout=True), Layer())
 
 @dataclass(frozen=True)
 class CRNNConfig:
-    """One C-RNN configuration. Defaults: the paper where it states a value, else the
-    official code (docs/protocol.md#c-rnn; where they differ: docs/deviations.md)."""
+    """One C-RNN configuration. Defaults: the official code's values, except the weight
+    of the free-running loss, which is the paper's (docs/protocol.md#c-rnn; where they
+    differ: docs/deviations.md)."""
 
     observed: int = 10  # frames before the targets in a training window (only the last is fed)
     hidden: int = 1024
