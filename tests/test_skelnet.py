@@ -206,7 +206,8 @@ def test_exported_predictions_rescore_to_the_table(synthetic_root, tmp_path, mon
         z = np.load(path)
         assert z["prediction"].dtype == np.float32 and z["prediction"].shape[:2] == (8, 25)
         row = table[(table.method == names.METHOD) & (table.action == str(z["action"]))
-                    & (table.dataset == str(z["dataset"]))]
+                    & (table.dataset == str(z["dataset"])) & (table.seed == "mean")]
+        assert int(z["seed"]) == 0 and path.name.endswith("_seed0.npz")
         assert export.rescore(path)["MoF25"] == pytest.approx(row["value"].iloc[0], abs=1e-5)
 
 
@@ -240,6 +241,9 @@ def test_committed_predictions_rescore_to_committed_tables(folder, table, metric
         z = np.load(path)
         row = ours[(ours.dataset == str(z["dataset"])) & (ours.action == str(z["action"]))
                    & (ours.method == str(z["method"]))]
+        if "seed" in ours:  # a file re-scores to its seed's row (or the only row there is)
+            own = row[row.seed.astype(str) == str(z["seed"])]
+            row = own if len(own) else row[row.seed.astype(str) == "mean"]
         assert len(row) == 1, path.name
         assert export.rescore(path)[metric] == pytest.approx(row["value"].iloc[0], abs=1e-5), path.name
 
@@ -318,3 +322,29 @@ def test_a_trainer_locks_a_run_only_when_it_starts_it(synthetic_root, tmp_path, 
     worker.join(60)
     assert seen == {"first": False, "later": True}
     assert all(snapshot_path(r, did, 2, cache).exists() for r in (first, later))
+
+
+def test_a_table_of_several_seeds_keeps_each_seed_and_shows_their_mean_and_spread(synthetic_root, tmp_path,
+                                                                                monkeypatch):
+    from skelrepro.reporting.tables import main_rows, to_markdown
+    monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
+    did = data_id(synthetic_root)
+    avail = evaldata.available(synthetic_root)
+    runs = [RunConfig("h36m", a, 25, seed=s) for s in (0, 1) for a in avail["h36m"][:2]]
+    train_runs(runs, synthetic_root, did, 8, progress=False)
+    table, first = headline.skelnet_table("table1a", runs, synthetic_root, avail, 8, ("srnn8",), ("MoF25",))
+    ours = table[table.method == names.METHOD]
+    assert sorted(set(ours.seed)) == ["0", "1", "mean"]
+    assert {k[0].seed for k in first} == {0}  # the first seed's evaluations, for export
+    for action in [*avail["h36m"][:2], "average"]:
+        by = ours[ours.action == action].set_index("seed")["value"]
+        assert by["mean"] == pytest.approx((by["0"] + by["1"]) / 2, abs=1e-12)
+        sd = ours[(ours.action == action) & (ours.seed == "mean")]["seed_sd"].iloc[0]
+        assert sd == pytest.approx(abs(by["0"] - by["1"]) / np.sqrt(2), abs=1e-12) and sd > 0
+    assert len(main_rows(table)) == len(table[table.seed.isin(["mean"])])  # zero-velocity is a mean row
+    md = to_markdown(table, "t")
+    assert " ± " in md and "the CSV keeps each seed's row" in md
+    paths = export.export_predictions(first, tmp_path / "out", "table1a")
+    assert all(p.name.endswith("_seed0.npz") for p in paths)
+    export.export_predictions(first, tmp_path / "out", "table1a")  # again: no stale file stays
+    assert sorted((tmp_path / "out" / "predictions" / "table1a").glob("*.npz")) == sorted(paths)

@@ -43,3 +43,19 @@ def test_256_windows_and_synthetic_data_get_no_paper_number():
     rows = summary_rows("h36m", "srnn8", "SkelNet (ours)", "walking", {"MoF25": 0.7}, 25, 8)
     df = attach_paper(with_aggregates(rows), "table1a", {"SkelNet (ours)": "SkelNet"}, real_data=False)
     assert df["paper_published"].isna().all()
+
+
+def test_a_method_behind_zero_velocity_is_labelled_in_the_table():
+    from skelrepro.reporting.tables import wide
+    rows = []
+    for method, values in (("SkelNet (ours)", (0.9, 1.1)), ("zero-velocity", (1.0, 1.0)),
+                           ("RRNN (ours)", (0.8, 0.9))):
+        for a, v in zip(("walking", "eating"), values):
+            rows += summary_rows("h36m", "srnn8", method, a, {"MoF25": v}, 25, 8)
+    df = attach_paper(with_aggregates(rows), "table1a", {})
+    md = to_markdown(df, "t")
+    assert "**SkelNet (ours) is not ahead of zero-velocity** (MoF25 average 1.000 against 1.000)" in md
+    assert "RRNN (ours) is not ahead" not in md
+    view = wide(df, "h36m")
+    assert view.loc["ahead of zero-velocity?", ("SkelNet (ours)", "MoF25")] == "NO"
+    assert view.loc["ahead of zero-velocity?", ("RRNN (ours)", "MoF25")] == ""

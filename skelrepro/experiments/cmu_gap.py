@@ -113,7 +113,7 @@ def curves(ctx: Context) -> pd.DataFrame:
             for label, evals in gap_evaluations(ctx, it, split).items():
                 rows += _rows(label, split, it, evals)
         rows += _rows(ZV, split, None, zero_velocity_evaluations(ctx, split))
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows).assign(metric="MoF25")
 
 
 def _validation_averages(curve: pd.DataFrame) -> pd.DataFrame:
@@ -134,6 +134,14 @@ def choice(curve: pd.DataFrame) -> dict:
     label, at = min(best, key=best.get), best_iterations(curve)
     return {"label": label, "iteration": at[label], "value": best[label],
             "reference_iteration": at[CMU_GAP_REFERENCE], "reference_value": best[CMU_GAP_REFERENCE]}
+
+
+def choice_text(curve: pd.DataFrame) -> str:
+    """The choice in one sentence (validation MoF25 averaged over the actions)."""
+    c = choice(curve)
+    return (f"Chosen on validation: {c['label']} at {c['iteration']:,} iterations, "
+            f"{c['value']:.3f} (the headline regime's best: {c['reference_value']:.3f} at "
+            f"{c['reference_iteration']:,}).")
 
 
 def verdicts(ctx: Context) -> pd.DataFrame:

@@ -21,7 +21,7 @@ from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.reporting import paper as paper_numbers
 from skelrepro.reporting.export import rescore
 from skelrepro.reporting.names import METHOD, PER_ACTION, ZERO_VELOCITY, method_of
-from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
+from skelrepro.reporting.tables import attach_paper, main_rows, summary_rows, with_aggregates
 from skelrepro.training.runs import POOLED, RunConfig, run_dir
 
 PAPER_METHODS = {METHOD: "SkelNet", PER_ACTION: "SkelNet"}
@@ -31,12 +31,15 @@ def skelnet_table(table: str, runs: list[RunConfig], root: str | Path,
                   avail: dict[str, list[str]], iteration: int, protocols: tuple[str, ...],
                   metrics: tuple[str, ...], actions: tuple[str, ...] | None = None,
                   device: str = "cpu") -> tuple[pd.DataFrame, dict]:
-    """SkelNet rows (mean over seeds) beside zero-velocity and the paper.
+    """SkelNet rows beside zero-velocity and the paper.
 
-    Returns the table and the srnn8 evaluations of the first seed (for predictions/plots).
-    Actions listed in ``actions`` but not evaluable get a row saying so.
+    A method trained with several seeds gets one row per seed (``seed`` = 0, 1, ...) and
+    the mean over them (``seed`` = "mean", the seeds' sample std in ``seed_sd``); its
+    average and std over actions are taken within each seed first. Returns the table and
+    the srnn8 evaluations of the first seed (for predictions and plots). Actions listed in
+    ``actions`` but not evaluable get a row saying so.
     """
-    rows, first = [], {}
+    rows, per_seed, first = [], {}, {}
     for protocol in protocols:
         evals = evaluate_runs(runs, root, avail, iteration, protocol, device)
         if protocol == "srnn8":
@@ -48,6 +51,12 @@ def skelnet_table(table: str, runs: list[RunConfig], root: str | Path,
         done = set()
         for (dataset, action, method), items in by_action.items():
             rows += _skelnet_rows(dataset, protocol, action, method, items, metrics, iteration)
+            if len(items) > 1:
+                for run, ev in items:
+                    note = f"{regime_note(run.action == POOLED)}; {iteration} iterations, last model; seed {run.seed}"
+                    per_seed.setdefault(run.seed, []).extend(summary_rows(
+                        dataset, protocol, method, action, ev.summary(), run.t_out, len(ev.windows),
+                        metrics, note=note))
             if (dataset, action) in done:
                 continue
             done.add((dataset, action))
@@ -59,7 +68,18 @@ def skelnet_table(table: str, runs: list[RunConfig], root: str | Path,
                               metric=m, value=np.nan, t_out=runs[0].t_out, n_windows=0,
                               note=f"{action}: not evaluable (test files missing from the data folder)")
                          for m in metrics]
-    return attach_paper(with_aggregates(rows), table, PAPER_METHODS, real_data=not is_synthetic(root)), first
+    real = not is_synthetic(root)
+    mean = attach_paper(with_aggregates(rows), table, PAPER_METHODS, real_data=real).assign(seed="mean")
+    if not per_seed:
+        return mean.assign(seed_sd=np.nan), first
+    seeds = pd.concat([attach_paper(with_aggregates(r), table, PAPER_METHODS, real_data=real).assign(seed=str(s))
+                       for s, r in sorted(per_seed.items())], ignore_index=True)
+    key = ["dataset", "protocol", "method", "action", "metric"]
+    spread = seeds.groupby(key, sort=False)["value"].std(ddof=1).rename("seed_sd").reset_index()
+    # the mean row of an aggregate is the mean of the seeds' aggregates (the same numbers:
+    # a mean of means over the same actions), its spread theirs
+    mean = mean.merge(spread, on=key, how="left")
+    return pd.concat([mean, seeds.assign(seed_sd=np.nan)], ignore_index=True), first
 
 
 def regime_note(pooled: bool) -> str:
@@ -74,9 +94,7 @@ def _skelnet_rows(dataset, protocol, action, method, items, metrics, iteration) 
     run, ev = items[0]
     seeds = sorted(r.seed for r, _ in items)
     regime = regime_note(run.action == POOLED)
-    spread = (f"mean of seeds {seeds}, seed sd " + ", ".join(f"{m} {v:.3f}" for m, v in
-                                                           summaries.std(ddof=1).items())
-              if len(seeds) > 1 else f"seed {seeds[0]}")
+    spread = f"mean of seeds {seeds} (± their sample std)" if len(seeds) > 1 else f"seed {seeds[0]}"
     note = f"{regime}; {iteration} iterations, last model (no test-set selection); {spread}"
     return summary_rows(dataset, protocol, method, action, summaries.mean().to_dict(), run.t_out,
                         len(ev.windows), metrics, note=note)
@@ -121,6 +139,7 @@ def part_curves(runs: dict[str, RunConfig], root: str | Path, action: str, itera
 
 def mean_abs_delta(df: pd.DataFrame, method: str = METHOD) -> dict[str, float]:
     """Per dataset: mean |ours - paper| over the actions that have both (no aggregates)."""
+    df = main_rows(df)
     sel = df[(df["method"] == method) & ~df["action"].isin(["average", "std"]) & df["delta"].notna()]
     return {d: round(float(g["delta"].abs().mean()), 3) for d, g in sel.groupby("dataset", sort=False)}
 
@@ -132,6 +151,7 @@ def closeness(tables: dict[str, pd.DataFrame | None], method: str = METHOD) -> p
     for name, df in tables.items():
         if df is None:
             continue
+        df = main_rows(df)
         sel = df[(df["protocol"] == "srnn8") & (df["method"] == method)
                  & ~df["action"].isin(["average", "std"]) & df["delta"].notna()]
         for dataset, g in sel.groupby("dataset", sort=False):
@@ -193,7 +213,9 @@ def test_selection_table(table: str, runs: list[RunConfig], root: str | Path,
                          avail: dict[str, list[str]], snapshots: tuple[int, ...], metric: str,
                          device: str = "cpu") -> pd.DataFrame:
     """The official code's practice, for comparison only: per action, the snapshot with the
-    lowest srnn8 error. It selects on the test set, so it is never a headline number."""
+    lowest srnn8 error. It selects on the test set, so it is never a headline number. The
+    first seed's runs only (picking a seed on the test set too would flatter it further)."""
+    runs = [r for r in runs if r.seed == runs[0].seed]
     rows = []
     best: dict = {}
     for it in snapshots:
@@ -203,7 +225,7 @@ def test_selection_table(table: str, runs: list[RunConfig], root: str | Path,
                 best[(run.dataset, action)] = (value, it, len(ev.windows))
     for (dataset, action), (value, it, n) in best.items():
         rows += summary_rows(dataset, "srnn8", SELECTED, action, {metric: value}, runs[0].t_out, n,
-                             (metric,), note=f"best of snapshots {list(snapshots)} on the TEST set: "
-                                             f"iteration {it} (optimistic, not a result)")
+                             (metric,), note=f"seed {runs[0].seed}, best of snapshots {list(snapshots)} "
+                                             f"on the TEST set: iteration {it} (optimistic, not a result)")
     return attach_paper(with_aggregates(rows), table, {SELECTED: "SkelNet"},
                         real_data=not is_synthetic(root))

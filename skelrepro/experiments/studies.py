@@ -173,8 +173,9 @@ def convergence_table(ctx: Context, protocol: str, known: dict[int, dict] | None
         for label, evals in evaluations.items():
             for dataset in dict.fromkeys(k[0] for k in evals):
                 values = [ev.summary()[METRIC] for k, ev in evals.items() if k[0] == dataset]
-                rows.append({"dataset": dataset, "row": label, "iteration": it,
-                             "average": float(np.mean(values)), "actions": len(values)})
+                rows.append({"dataset": dataset, "row": label, "iteration": it, "metric": METRIC,
+                             "protocol": protocol, "average": float(np.mean(values)),
+                             "actions": len(values)})
     return pd.DataFrame(rows)
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import pandas as pd
 
 from skelrepro.reporting import claims
-from skelrepro.reporting.tables import AGGREGATES, paper_cell, write_frame
+from skelrepro.reporting.tables import AGGREGATES, main_rows, paper_cell, write_frame
 
 # paper table -> the result tables that hold its rows (notebooks 02-05, 08, 09)
 SOURCES = {
@@ -40,7 +40,7 @@ def load(out_dir: str | Path) -> tuple[dict[str, pd.DataFrame], list[str]]:
         for name in names:
             path = folder / f"{name}.csv"
             if path.is_file():
-                df = pd.read_csv(path).assign(source=name)
+                df = main_rows(pd.read_csv(path)).assign(source=name)
                 if table in HORIZON and "t_out" in df:
                     df = df[df["t_out"] == HORIZON[table]]
                 frames.append(df)
@@ -108,7 +108,8 @@ def paper_layout(df: pd.DataFrame, dataset: str, protocol: str = "srnn8") -> pd.
     and the paper's number in each cell as 'ours (paper)'."""
     sel = df[(df["dataset"] == dataset) & (df["protocol"] == protocol)]
     text = ["–" if pd.isna(r.value) else paper_cell(r.value, r.paper_published, r.paper_our_actions,
-                                                     r.action in AGGREGATES) for r in sel.itertuples()]
+                                                     r.action in AGGREGATES, getattr(r, "seed_sd", float("nan")))
+            for r in sel.itertuples()]
     sel = sel.assign(cell=text)
     wide = sel.pivot_table(index="method", columns=["metric", "action"], values="cell",
                            aggfunc="first", sort=False)

@@ -14,21 +14,25 @@ from skelrepro.reporting.names import METHOD, method_of
 
 def export_predictions(evals: dict, out_dir: str | Path, table: str,
                        method: str | None = None) -> list[Path]:
-    """results/predictions/<table>/<dataset>_<action>.npz: raw exp-map predictions (float32)
-    with the ground truth, the observed frames and the window starts, for re-scoring.
+    """results/predictions/<table>/<dataset>_<action>_seed<s>.npz: raw exp-map predictions
+    (float32) with the ground truth, the observed frames, the window starts and the training
+    seed, for re-scoring against that seed's row of the table.
     ``evals``: {(run, action): Evaluation}; ``method`` names them all (default: method_of)."""
     folder = Path(out_dir) / "predictions" / table
     folder.mkdir(parents=True, exist_ok=True)
+    for old in folder.glob("*.npz"):  # the folder is this table's: no file of an older run stays
+        old.unlink()
     paths = []
     for (run, action), ev in evals.items():
         tag = "" if (method or method_of(run) == METHOD) else "_per_action"
         method_name = method or method_of(run)
-        path = folder / f"{run.dataset}_{action}{tag}.npz"
+        path = folder / f"{run.dataset}_{action}{tag}_seed{run.seed}.npz"
         np.savez_compressed(
             path, prediction=ev.pred.astype(np.float32), ground_truth=ev.target.astype(np.float32),
             observed=ev.observed.astype(np.float32), starts=ev.windows.starts,
             sequences=np.array(["/".join(map(str, s)) for s in ev.windows.seqs]),
-            dataset=run.dataset, action=action, protocol=ev.windows.protocol, method=method_name)
+            dataset=run.dataset, action=action, protocol=ev.windows.protocol, method=method_name,
+            seed=run.seed)
         paths.append(path)
     return paths
 

@@ -90,14 +90,26 @@ def attach_paper(df: pd.DataFrame, table: str, methods: dict[str, str],
         if col not in df:
             df[col] = "" if col == "note" else np.nan
     df["note"] = df["note"].fillna("")
-    return df[COLUMNS]
+    return df[COLUMNS + [c for c in df.columns if c not in COLUMNS]]
 
 
-def paper_cell(value: float, published: float, our_actions: float, aggregate: bool) -> str:
+def main_rows(df: pd.DataFrame) -> pd.DataFrame:
+    """The rows a table shows: a multi-seed table's per-seed rows (``seed`` = 0, 1, ...)
+    left out, its mean rows (``seed`` = "mean", their spread in ``seed_sd``) kept."""
+    if "seed" not in df:
+        return df
+    return df[~df["seed"].astype(str).str.fullmatch(r"\d+")]
+
+
+def paper_cell(value: float, published: float, our_actions: float, aggregate: bool,
+               seed_sd: float = np.nan) -> str:
     """'ours (paper)'. An action: its printed number. An average/std: the paper over our
     actions, then the printed all-action one ('1.187 (1.15; printed 1.17)'), or the printed
-    one alone where the paper has no per-action numbers ('1.187 (printed 1.17)')."""
+    one alone where the paper has no per-action numbers ('1.187 (printed 1.17)'). A mean
+    over seeds carries its seed sd ('1.187 ± 0.012 (1.15)')."""
     text = "n/a" if pd.isna(value) else f"{value:.3f}"
+    if not pd.isna(value) and not pd.isna(seed_sd):
+        text += f" ± {seed_sd:.3f}"
     if not aggregate:
         return text + ("" if pd.isna(published) else f" ({published:.2f})")
     parts = ([] if pd.isna(our_actions) else [f"{our_actions:.2f}"]) + \
@@ -105,16 +117,29 @@ def paper_cell(value: float, published: float, our_actions: float, aggregate: bo
     return text + (f" ({'; '.join(parts)})" if parts else "")
 
 
+def behind_zero_velocity(grp: pd.DataFrame) -> dict[tuple[str, str], tuple[float, float]]:
+    """(method, metric) -> (its average, zero-velocity's) for every method of one (dataset,
+    protocol, horizon) whose average over actions is not below zero-velocity's: a model that
+    has not learned enough at its budget for its row to be read as a reproduction."""
+    avg = grp[grp["action"] == "average"]
+    zero = {r.metric: r.value for r in avg.itertuples() if str(r.method).startswith("zero-velocity")}
+    return {(r.method, r.metric): (r.value, zero[r.metric]) for r in avg.itertuples()
+            if r.metric in zero and not str(r.method).startswith("zero-velocity")
+            and not pd.isna(r.value) and r.value >= zero[r.metric]}
+
+
 def to_markdown(df: pd.DataFrame, title: str) -> str:
     """One table per (dataset, protocol, horizon): actions x (method, metric), 'ours (paper)'."""
     out = [f"# {title}", ""]
+    seeded = "seed_sd" in df and df["seed_sd"].notna().any()
+    df = main_rows(df)
     for (dataset, protocol, t_out), grp in df.groupby(["dataset", "protocol", "t_out"], sort=False):
         columns = list(dict.fromkeys(zip(grp["method"], grp["metric"])))
         methods = {m for m, _ in columns}
         metrics = {k for _, k in columns}
         header = [k if len(methods) == 1 else m if len(metrics) == 1 else f"{m} {k}" for m, k in columns]
         cells = {(r.action, r.method, r.metric): paper_cell(r.value, r.paper_published, r.paper_our_actions,
-                                                          r.action in AGGREGATES)
+                                                          r.action in AGGREGATES, getattr(r, "seed_sd", np.nan))
                  for r in grp.itertuples()}
         out += [f"## {dataset} · {protocol} · T={int(t_out)}" + (f" · {next(iter(methods))}" if len(methods) == 1 else ""),
                 "", "| action | " + " | ".join(header) + " |", "|---|" + "---|" * len(columns)]
@@ -122,13 +147,18 @@ def to_markdown(df: pd.DataFrame, title: str) -> str:
             out.append(f"| {action} | " + " | ".join(cells.get((action, m, k), "") for m, k in columns) + " |")
         notes = dict.fromkeys(f"{r.method}: {r.note}" for r in grp.itertuples()
                               if r.note and not r.note.startswith("over "))
+        for (method, metric), (v, z) in behind_zero_velocity(grp).items():
+            notes[f"**{method} is not ahead of zero-velocity** ({metric} average {v:.3f} against "
+                  f"{z:.3f}): at this budget it has not learned enough to be read as a reproduction."] = None
         if dataset == "cmu":
             notes[CMU_HORIZON_NOTE] = None
         out += [""] + [f"- {n}" for n in notes] + ([""] if notes else [])
     out.append("Values: ours (paper), Euler-angle error in radians; the paper's numbers only for "
                "srnn8 on the real data. average/std: over the actions listed (sample std); in "
                "brackets the paper's per-action numbers over the same actions, and 'printed' the "
-               "average the paper prints (over all its actions), which is not compared with ours.")
+               "average the paper prints (over all its actions), which is not compared with ours."
+               + (" Where a row was trained with several seeds, the cell is the mean over the seeds "
+                  "± their sample std (the CSV keeps each seed's row)." if seeded else ""))
     return "\n".join(out) + "\n"
 
 
@@ -156,19 +186,25 @@ def _atomic_text(path: Path, text: str) -> None:
 
 def wide(df: pd.DataFrame, dataset: str, protocol: str = "srnn8", with_paper: bool = True) -> pd.DataFrame:
     """Display view: actions x (method, metric), rounded; paper values in brackets."""
+    df = main_rows(df)
     sel = df[(df["dataset"] == dataset) & (df["protocol"] == protocol)].copy()
-    sel["cell"] = [paper_cell(r.value, r.paper_published, r.paper_our_actions, r.action in AGGREGATES)
+    sel["cell"] = [paper_cell(r.value, r.paper_published, r.paper_our_actions, r.action in AGGREGATES,
+                              getattr(r, "seed_sd", np.nan))
                    if with_paper else f"{r.value:.3f}" for r in sel.itertuples()]
     out = sel.pivot_table(index="action", columns=["method", "metric"], values="cell",
                           aggfunc="first", sort=False)
+    behind = behind_zero_velocity(sel)
+    if behind:  # said in the table itself, so no one reads such a column as a reproduction
+        out.loc["ahead of zero-velocity?"] = ["NO" if c in behind else "" for c in out.columns]
     return out
 
 
 def average_view(df: pd.DataFrame, index: tuple[str, ...] = ("method",)) -> pd.DataFrame:
     """Display view of the ``average`` rows, 'ours (paper)': ``index`` down, the rest of
     (dataset, method, protocol, metric) across; the compact form of Tables 3 and 4."""
-    sel = df[df["action"] == "average"].copy()
-    sel["cell"] = [paper_cell(r.value, r.paper_published, r.paper_our_actions, True)
+    sel = main_rows(df)
+    sel = sel[sel["action"] == "average"].copy()
+    sel["cell"] = [paper_cell(r.value, r.paper_published, r.paper_our_actions, True, getattr(r, "seed_sd", np.nan))
                    for r in sel.itertuples()]
     columns = [c for c in ("dataset", "method", "protocol", "metric") if c not in index]
     return sel.pivot_table(index=list(index), columns=columns, values="cell", aggfunc="first",

@@ -1,0 +1,37 @@
+"""Each table and figure has exactly one notebook that writes it."""
+import json
+import re
+from collections import defaultdict
+from pathlib import Path
+
+NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("[0-9][0-9]_*.ipynb"))
+WRITES = [re.compile(p) for p in (r"publish\(\s*\w+,\s*\"(\w+)\"", r"write_frame\(\s*\w+,\s*\"(\w+)\"",
+                                  r"plots\.save\([^,]+,\s*ctx\.out_dir,\s*\"(\w+)\"",
+                                  r"claims\.publish\(ctx,\s*\"(\d\d)\"")]
+
+
+def _written(path: Path) -> set[str]:
+    code = "\n".join("".join(c["source"]) for c in json.loads(path.read_text())["cells"]
+                     if c["cell_type"] == "code")
+    names = set()
+    for i, pattern in enumerate(WRITES):
+        names |= {f"claims_{m}" if i == 3 else m for m in pattern.findall(code)}
+    return names
+
+
+def test_no_two_notebooks_write_the_same_output():
+    writers = defaultdict(list)
+    for path in NOTEBOOKS:
+        for name in _written(path):
+            writers[name].append(path.stem)
+    assert {"table1a", "table3_claims", "claims_05", "skelnet_training"} <= set(writers)  # the scan sees them
+    shared = {name: nbs for name, nbs in writers.items() if len(nbs) > 1}
+    assert not shared, shared
+
+
+def test_every_notebook_but_the_first_publishes_its_claims():
+    for path in NOTEBOOKS[1:]:
+        if path.stem.endswith("_summary"):
+            assert "write_ledger" in path.read_text(), path.name
+        else:
+            assert f"claims_{path.stem[:2]}" in _written(path), path.name
