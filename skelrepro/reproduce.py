@@ -39,9 +39,14 @@ def run(profile: str, data_dir: str | None, out_dir: str | None,
     data = display_path(Path(data_dir).expanduser().resolve()) if data_dir else None
     out = display_path(Path(out_dir).expanduser().resolve()) if out_dir else None
     ctx = context(profile, data, out, device, jobs)  # validates before anything runs
-    if ctx.out_dir.resolve() == (REPO / "results").resolve() and (dirty := dirty_sources()):
-        raise DataError("results/ is published from committed sources only; commit or stash "
-                        f"first: {', '.join(dirty[:5])}" + (" ..." if len(dirty) > 5 else ""))
+    if ctx.out_dir.resolve() == (REPO / "results").resolve():
+        dirty = dirty_sources()
+        if dirty is None:
+            raise DataError("results/ is published from committed sources only, and git cannot "
+                            "tell whether this checkout's are")
+        if dirty:
+            raise DataError("results/ is published from committed sources only; commit or stash "
+                            f"first: {', '.join(dirty[:5])}" + (" ..." if len(dirty) > 5 else ""))
     executed = ctx.out_dir / "executed"
     executed.mkdir(parents=True, exist_ok=True)
     # in order, the summary last: it reads the tables every other notebook writes

@@ -39,7 +39,7 @@ def test_provenance_that_disagrees_or_is_dirty_or_incomplete_fails(tmp_path):
     out, sources = _folder(tmp_path, table3={"trainer_code_version": 1, "dirty": True})
     found = audit(out, sources, forbidden=[])
     assert any("disagrees on trainer_code_version" in p for p in found)
-    assert any(p.startswith("table3.provenance.json: made from a tree with uncommitted") for p in found)
+    assert any(p.startswith("table3.provenance.json: not known to be made from committed") for p in found)
     out, sources = _folder(tmp_path / "b", table1a={"profile": None})
     assert any("table1a.provenance.json: records no profile" in p for p in audit(out, sources, forbidden=[]))
 

@@ -101,3 +101,35 @@ def test_the_committed_readme_shows_the_committed_ledger():
     readme = (REPO / "README.md").read_text()
     ledger = pd.read_csv(path).fillna({"why": ""})
     assert claims.with_glance(readme, ledger) == readme, "README's claims block is stale: regenerate it"
+
+
+def test_a_comparable_claim_holds_inside_the_band_and_fails_outside_it():
+    base = dict(seeds=1, seed_min=np.nan, seed_max=np.nan, actions=2)
+    inside = dict(base, difference=0.002, ci_low=-0.01, ci_high=0.012)
+    assert verdict(inside, kind="comparable") == ("holds", "")
+    assert verdict(inside)[0] == "unresolved"  # the same gap does not make one beat the other
+    apart = dict(base, difference=0.08, ci_low=0.05, ci_high=0.11)
+    assert verdict(apart, kind="comparable") == ("contradicted", "")
+    edge = dict(base, difference=0.015, ci_low=0.005, ci_high=0.025)
+    assert verdict(edge, kind="comparable")[0] == "unresolved"
+    assert verdict(dict(base, difference=-0.005, ci_low=-0.015, ci_high=0.004), kind="no better")[0] == "holds"
+    with pytest.raises(ValueError, match="unknown kind"):
+        verdict(inside, kind="better")
+
+
+def test_an_unmeasured_margin_or_non_finite_errors_never_hold():
+    g = dict(difference=0.1, ci_low=0.05, ci_high=0.15, seeds=1, seed_min=0.1, seed_max=0.1, actions=2)
+    assert verdict(g, (np.nan, -1.0)) == ("unresolved", "the margin over zero-velocity was not measured")
+    assert verdict(g, (1.0, np.nan))[0] == "unresolved"
+    assert verdict(dict(g, ci_high=np.nan)) == ("unresolved", "errors that are not finite")
+
+
+def test_results_are_never_published_from_uncommitted_sources(monkeypatch):
+    from skelrepro import reproduce
+    from skelrepro.data.io import DataError
+    monkeypatch.setattr(reproduce, "dirty_sources", lambda: ["skelrepro/eval/metrics.py"])
+    with pytest.raises(DataError, match="commit or stash first: skelrepro/eval/metrics.py"):
+        reproduce.run("smoke", None, "results")
+    monkeypatch.setattr(reproduce, "dirty_sources", lambda: None)
+    with pytest.raises(DataError, match="git cannot tell"):
+        reproduce.run("smoke", None, "results")

@@ -59,3 +59,17 @@ def test_a_method_behind_zero_velocity_is_labelled_in_the_table():
     view = wide(df, "h36m")
     assert view.loc["ahead of zero-velocity?", ("SkelNet (ours)", "MoF25")] == "NO"
     assert view.loc["ahead of zero-velocity?", ("RRNN (ours)", "MoF25")] == ""
+
+
+def test_each_reading_is_held_against_its_own_zero_velocity():
+    # Table 4 holds two readings of the noise, each with its own zero-velocity: SkelNet's std
+    # reading is behind its zero-velocity (1.30 vs 1.25), though ahead of the variance one's
+    rows = []
+    for method, v in (("SkelNet (ours)", 1.30), ("zero-velocity", 1.25),
+                      ("SkelNet (ours, value read as variance)", 1.40),
+                      ("zero-velocity (value read as variance)", 1.45)):
+        for a in ("walking", "eating"):
+            rows += summary_rows("h36m", "srnn8", method, a, {"noise 0.1": v}, 25, 8)
+    md = to_markdown(attach_paper(with_aggregates(rows), "table4", {}), "t")
+    assert "**SkelNet (ours) is not ahead of zero-velocity** (noise 0.1 average 1.300 against 1.250)" in md
+    assert "variance) is not ahead" not in md

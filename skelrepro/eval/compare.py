@@ -58,7 +58,7 @@ def gap(better: Side, worse: Side, frames=None, n_boot: int = 2000,
         per_seed += (np.broadcast_to(w, (n_seeds, w.shape[1])) - np.broadcast_to(b, (n_seeds, b.shape[1]))).mean(axis=1)
         d = w.mean(axis=0) - b.mean(axis=0)
         boots += d[rng.integers(0, len(d), (n_boot, len(d)))].mean(axis=1)
-        windows = len(d)
+        windows = len(d) if not windows else min(windows, len(d))
     per_seed /= len(keys)
     boots /= len(keys)
     lo, hi = np.quantile(boots, [0.025, 0.975])
@@ -68,22 +68,49 @@ def gap(better: Side, worse: Side, frames=None, n_boot: int = 2000,
                 actions=len(keys), windows=windows)
 
 
-def verdict(g: dict, ahead_of_zero_velocity: tuple[float, float] = (np.inf, np.inf)) -> tuple[str, str]:
-    """(holds | contradicted | unresolved, why) for a 256-window ``gap``.
+# "comparable": the paper's word where it puts two methods level; the band a gap must stay
+# inside to be called that, in radians (twice the paper's printed precision of 0.01)
+COMPARABLE = 0.02
+KINDS = ("beats", "comparable", "no better")
 
-    Holds: the interval lies above 0 and every seed's gap too; contradicted: below 0, every
-    seed too. A side that is not ahead of zero-velocity at its budget has not learned
-    enough for the comparison to mean anything: unresolved, whatever the gap.
+
+def verdict(g: dict, ahead_of_zero_velocity: tuple[float, float] = (np.inf, np.inf),
+            kind: str = "beats") -> tuple[str, str]:
+    """(holds | contradicted | unresolved, why) for a 256-window ``gap`` of a claim of
+    ``kind``: better "beats" worse (gap > 0), the two are "comparable" (|gap| < COMPARABLE),
+    or worse is "no better" than better (gap > -COMPARABLE).
+
+    The whole 95% window interval and every seed's gap must agree: holds when all lie on
+    the claim's side, contradicted when all lie on the other, else unresolved. A side that
+    is not ahead of zero-velocity at its budget has not learned enough for the comparison
+    to mean anything: unresolved, whatever the gap; so is a margin that was not measured.
     """
+    if kind not in KINDS:
+        raise ValueError(f"unknown kind of claim {kind!r}; known: {', '.join(KINDS)}")
     if not g or not g.get("actions"):
         return "unresolved", "not measured"
+    if not all(np.isfinite([g["difference"], g["ci_low"], g["ci_high"]])):
+        return "unresolved", "errors that are not finite"
+    if any(np.isnan(a) for a in ahead_of_zero_velocity):
+        return "unresolved", "the margin over zero-velocity was not measured"
     if min(ahead_of_zero_velocity) <= 0:
         return "unresolved", "a side is not ahead of zero-velocity"
-    several = g["seeds"] > 1
-    if g["ci_low"] > 0 and not (several and g["seed_min"] <= 0):
+    lows = [g["ci_low"]] + ([g["seed_min"]] if g["seeds"] > 1 else [])
+    highs = [g["ci_high"]] + ([g["seed_max"]] if g["seeds"] > 1 else [])
+    lo, hi = min(lows), max(highs)
+    band = COMPARABLE
+    if kind == "beats":
+        holds, against = lo > 0, hi < 0
+    elif kind == "comparable":
+        holds, against = -band < lo and hi < band, lo >= band or hi <= -band
+    else:  # no better
+        holds, against = lo > -band, hi <= -band
+    if holds:
         return "holds", ""
-    if g["ci_high"] < 0 and not (several and g["seed_max"] >= 0):
+    if against:
         return "contradicted", ""
+    if kind != "beats":
+        return "unresolved", f"the interval or a seed crosses the ±{band} band"
     if g["ci_low"] > 0 or g["ci_high"] < 0:
         return "unresolved", "the seeds disagree"
     return "unresolved", "the window interval contains 0"

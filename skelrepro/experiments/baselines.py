@@ -279,18 +279,23 @@ def nearest_table(root: str | Path, avail: dict[str, list[str]], protocols: tupl
     return table, pd.concat(grids, ignore_index=True)
 
 
-# claim -> (better, worse, table, horizon, actions): the paper's comparisons of its models
-# with the trained baselines (Tables 1 and 2; Table 2 is Table 1(b)'s first frames on its
-# three actions)
+# claim -> (better, worse, table, horizon, actions, datasets, kind): the paper's comparisons
+# of its models with the trained baselines (Tables 1 and 2; Table 2 is Table 1(b)'s first
+# frames on its three actions). The paper has RRNN on Human3.6M only, and calls SkelNet
+# "comparable" with CSS short-term.
+BOTH = ("h36m", "cmu")
 CLAIMS = {
-    "SkelNet beats RRNN (long-term)": ("SkelNet", "RRNN", "Table 1(a)", LONG, None),
-    "SkelNet beats CSS (long-term)": ("SkelNet", "CSS", "Table 1(a)", LONG, None),
-    "SkelNet beats RRNN (short-term)": ("SkelNet", "RRNN", "Table 1(b)", SHORT, None),
-    "SkelNet is comparable with CSS (short-term)": ("SkelNet", "CSS", "Table 1(b)", SHORT, None),
-    "Skel-TNet beats RRNN (short-term)": ("Skel-TNet", "RRNN", "Table 1(b)", SHORT, None),
-    "Skel-TNet beats CSS (short-term)": ("Skel-TNet", "CSS", "Table 1(b)", SHORT, None),
-    "SkelNet beats RRNN (Table 2 actions)": ("SkelNet", "RRNN", "Table 2", SHORT, TABLE2_ACTIONS),
-    "SkelNet beats CSS (Table 2 actions)": ("SkelNet", "CSS", "Table 2", SHORT, TABLE2_ACTIONS),
+    "SkelNet beats RRNN (long-term)": ("SkelNet", "RRNN", "Table 1(a)", LONG, None, ("h36m",), "beats"),
+    "SkelNet beats CSS (long-term)": ("SkelNet", "CSS", "Table 1(a)", LONG, None, BOTH, "beats"),
+    "SkelNet beats RRNN (short-term)": ("SkelNet", "RRNN", "Table 1(b)", SHORT, None, ("h36m",), "beats"),
+    "SkelNet is comparable with CSS (short-term)": ("SkelNet", "CSS", "Table 1(b)", SHORT, None, BOTH,
+                                                    "comparable"),
+    "Skel-TNet beats RRNN (short-term)": ("Skel-TNet", "RRNN", "Table 1(b)", SHORT, None, ("h36m",), "beats"),
+    "Skel-TNet beats CSS (short-term)": ("Skel-TNet", "CSS", "Table 1(b)", SHORT, None, BOTH, "beats"),
+    "SkelNet beats RRNN (Table 2 actions)": ("SkelNet", "RRNN", "Table 2", SHORT, TABLE2_ACTIONS, ("h36m",),
+                                             "beats"),
+    "SkelNet beats CSS (Table 2 actions)": ("SkelNet", "CSS", "Table 2", SHORT, TABLE2_ACTIONS, ("h36m",),
+                                            "beats"),
 }
 
 
@@ -321,7 +326,7 @@ def ledger_rows(ctx: Context, evals: dict[str, dict], ours: dict[tuple, dict]) -
                 for pr, ev in evals.items()}
     rows = []
     table2 = [horizon_frame(int(m[:-2])) for m in TABLE2_METRICS]
-    for claim, (better, worse, table, t_out, actions) in CLAIMS.items():
+    for claim, (better, worse, table, t_out, actions, datasets, kind) in CLAIMS.items():
         metric, frames, paper_metric = f"MoF{t_out}", t_out, None
         if table == "Table 2":  # the mean over its five printed horizons, ours and the paper's
             metric, frames, paper_metric = "mean of 80-400 ms", table2, TABLE2_METRICS
@@ -329,12 +334,19 @@ def ledger_rows(ctx: Context, evals: dict[str, dict], ours: dict[tuple, dict]) -
         b = Method(OURS.get(better, f"{better} (ours)"), better, budgets[better],
                    {pr: s for (m, t, pr), s in ours.items() if m == better and t == t_out})
         w = Method(OURS[worse], worse, budgets[worse], baseline(worse, t_out))
-        for dataset in (d for d in ("h36m", "cmu") if ctx.avail.get(d) and (actions is None or d == "h36m")):
+        for dataset in (d for d in datasets if ctx.avail.get(d)):
             have = any(k[0] == dataset for s in w.sides.values() for k in s)
             why = "" if have else f"{worse} is not trained at T = {t_out} on {dataset} in the {p.name} profile"
             rows.append(compare(claim, table, dataset, metric, b, w, zero, "08", frames=frames,
-                                paper_metric=paper_metric, actions=actions, why=why))
+                                paper_metric=paper_metric, actions=actions, why=why, kind=kind))
     return rows
+
+
+# Table 4's comparisons: "SkelNet outperforms previous methods on the CMU motion capture
+# dataset but keeps comparable in the Human3.6M dataset"; RRNN is on Human3.6M only, far behind
+NOISE_CLAIMS = (("CSS", "h36m", "comparable"), ("CSS", "cmu", "beats"), ("RRNN", "h36m", "beats"))
+T4_CMU_NOTE = ("which of the printed CMU pair is CSS's and which SkelNet's is our reading of a "
+               "garbled extraction (docs/protocol.md#the-papers-tables)")
 
 
 def noise_ledger_rows(ctx: Context, noisy: dict[str, dict], skelnet: dict[str, dict]) -> list[dict]:
@@ -347,13 +359,15 @@ def noise_ledger_rows(ctx: Context, noisy: dict[str, dict], skelnet: dict[str, d
         ours = Method(METHOD, "SkelNet", f"SkelNet {p.study_iterations:,} (Table 4's budget)",
                       {pr: side(ev[("std", METHOD, level)]) for pr, ev in skelnet.items()})
         zero = {pr: side(ev[(ZV, level)]) for pr, ev in noisy.items() if (ZV, level) in ev}
-        for method in ("CSS", "RRNN"):
+        for method, dataset, kind in NOISE_CLAIMS:
+            if not ctx.avail.get(dataset):
+                continue
             other = Method(OURS[method], method, budget_note(ctx, method),
                            {pr: side(ev[(OURS[method], level)]) for pr, ev in noisy.items()
                             if (OURS[method], level) in ev})
-            for dataset in (d for d in ("h36m", "cmu") if ctx.avail.get(d)):
-                why = ("" if method in p.noise_baselines else
-                       f"{method} is not trained under noise in the {p.name} profile")
-                rows.append(compare(f"SkelNet beats {method} under noise {level}", "Table 4", dataset,
-                                    f"noise {level}", ours, other, zero, "09", why=why))
+            why = ("" if method in p.noise_baselines else
+                   f"{method} is not trained under noise in the {p.name} profile")
+            claim = f"SkelNet {'beats' if kind == 'beats' else 'is comparable with'} {method} under noise {level}"
+            rows.append(compare(claim, "Table 4", dataset, f"noise {level}", ours, other, zero, "09",
+                                why=why, kind=kind, paper_note=T4_CMU_NOTE if dataset == "cmu" else ""))
     return rows

@@ -47,9 +47,11 @@ def paper_gap(table: str, dataset: str, better: str | None, worse: str | None,
 
 def compare(claim: str, table: str, dataset: str, metric: str, better: Method, worse: Method,
             zero: dict[str, Side], notebook: str, frames=None, paper_metric=None,
-            actions: tuple[str, ...] | None = None, why: str = "") -> dict:
+            actions: tuple[str, ...] | None = None, why: str = "", kind: str = "beats",
+            paper_note: str = "") -> dict:
     """One ledger row for ``dataset`` (and ``actions``, or all): each protocol's sides
-    restricted to them. ``why``: the row cannot be measured here (it says why)."""
+    restricted to them. ``why``: the row cannot be measured here (it says why); ``kind``:
+    what the paper claims (compare.KINDS); ``paper_note``: a caveat on the paper's numbers."""
     pick = lambda s: {k: v for k, v in s.items()  # noqa: E731
                       if k[0] == dataset and (actions is None or k[1] in actions)}
     gaps, ahead = {}, (np.nan, np.nan)
@@ -66,9 +68,10 @@ def compare(claim: str, table: str, dataset: str, metric: str, better: Method, w
     paper_table = table.lower().replace(" ", "").replace("(", "").replace(")", "")
     pdiff, over = paper_gap(paper_table, dataset, better.paper, worse.paper, common, paper_metric or metric)
     return ledger.row(claim, table, dataset, metric, better.name, worse.name,
-                      paper_difference=pdiff, paper_over=over, srnn8=gaps.get("srnn8"),
-                      win256=gaps.get("win256"), budgets=(better.budget, worse.budget),
-                      ahead=ahead, notebook=notebook, why=why)
+                      paper_difference=pdiff, paper_over="; ".join(filter(None, (over, paper_note))),
+                      srnn8=gaps.get("srnn8"), win256=gaps.get("win256"),
+                      budgets=(better.budget, worse.budget), ahead=ahead, notebook=notebook,
+                      why=why, kind=kind)
 
 
 def publish(ctx, notebook: str, rows: list[dict]) -> pd.DataFrame:

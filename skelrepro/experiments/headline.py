@@ -34,8 +34,9 @@ def skelnet_table(table: str, runs: list[RunConfig], root: str | Path,
     """SkelNet rows beside zero-velocity and the paper.
 
     A method trained with several seeds gets one row per seed (``seed`` = 0, 1, ...) and
-    the mean over them (``seed`` = "mean", the seeds' sample std in ``seed_sd``); its
-    average and std over actions are taken within each seed first. Returns the table and
+    the mean over them (``seed`` = "mean", the seeds' sample std in ``seed_sd``). The mean
+    rows' average is the mean of the seeds' averages; their std is the std over actions of
+    the seed means, its ``seed_sd`` the spread of the seeds' own stds. Returns the table and
     the srnn8 evaluations of the first seed (for predictions and plots). Actions listed in
     ``actions`` but not evaluable get a row saying so.
     """
@@ -76,8 +77,6 @@ def skelnet_table(table: str, runs: list[RunConfig], root: str | Path,
                        for s, r in sorted(per_seed.items())], ignore_index=True)
     key = ["dataset", "protocol", "method", "action", "metric"]
     spread = seeds.groupby(key, sort=False)["value"].std(ddof=1).rename("seed_sd").reset_index()
-    # the mean row of an aggregate is the mean of the seeds' aggregates (the same numbers:
-    # a mean of means over the same actions), its spread theirs
     mean = mean.merge(spread, on=key, how="left")
     return pd.concat([mean, seeds.assign(seed_sd=np.nan)], ignore_index=True), first
 
@@ -135,13 +134,6 @@ def part_curves(runs: dict[str, RunConfig], root: str | Path, action: str, itera
         ev = evaluate(data, action, "srnn8", run.t_out, predict)
         out[label] = ev.part_curves(get_partition(run.dataset, "five"))
     return out
-
-
-def mean_abs_delta(df: pd.DataFrame, method: str = METHOD) -> dict[str, float]:
-    """Per dataset: mean |ours - paper| over the actions that have both (no aggregates)."""
-    df = main_rows(df)
-    sel = df[(df["method"] == method) & ~df["action"].isin(["average", "std"]) & df["delta"].notna()]
-    return {d: round(float(g["delta"].abs().mean()), 3) for d, g in sel.groupby("dataset", sort=False)}
 
 
 def closeness(tables: dict[str, pd.DataFrame | None], method: str = METHOD) -> pd.DataFrame:

@@ -179,7 +179,7 @@ def crnn_curve(ctx: Context) -> pd.DataFrame:
 def claim(evals: dict[str, dict], dataset: str = "h36m", n_boot: int = 2000) -> pd.DataFrame:
     """The paper's central claim on 256 windows: Skel-TNet against each component alone
     (average MoF10 over the actions; gain > 0: Skel-TNet is better), with a 95% interval from
-    resampling the windows of every action together."""
+    resampling each action's windows (compare.gap)."""
     ev = evals["win256"]
     by_label = {}
     for (label, d, action, t), e in ev.items():

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from skelrepro.data.parts import get_partition
-from skelrepro.eval.compare import gap, side
+from skelrepro.eval.compare import gap, side, verdict
 from skelrepro.eval.evaluation import evaluate
 from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
@@ -98,6 +98,8 @@ CLAIMS = {
     "the long prior does not help (H3.6M)": ("full", "w long prior", ("h36m",)),
     "the long prior helps (CMU)": ("w long prior", "full", ("cmu",)),
 }
+# the claims that are not "better beats worse" (compare.KINDS)
+CLAIM_KINDS = {"the long prior does not help (H3.6M)": "no better"}
 
 
 def paired_difference(better: dict, worse: dict, n_boot: int = 2000, seed: int = 0) -> dict:
@@ -112,17 +114,19 @@ def paired_difference(better: dict, worse: dict, n_boot: int = 2000, seed: int =
 
 def claims_table(evaluations: dict[str, dict[str, dict]]) -> pd.DataFrame:
     """Each ablation claim of the paper, per dataset and protocol: the difference (worse -
-    better, > 0 = as the paper claims), its 95% window-bootstrap interval and a verdict."""
+    better, > 0 = as the paper claims), its 95% window-bootstrap interval and the verdict
+    of compare.verdict on those windows alone (the ledger's rows add the zero-velocity
+    check)."""
     rows = []
     for claim, (better, worse, datasets) in CLAIMS.items():
         for protocol, by_label in evaluations.items():
             for dataset in [d for d in dict.fromkeys(k[0] for k in by_label[better]) if d in datasets]:
-                pick = lambda label: {k: v for k, v in by_label[label].items() if k[0] == dataset}  # noqa: E731
-                r = paired_difference(pick(better), pick(worse))
-                verdict = ("supported" if r["ci_low"] > 0 else "contradicted" if r["ci_high"] < 0
-                           else "not resolved by these windows")
+                pick = lambda label: side({k: v for k, v in by_label[label].items() if k[0] == dataset})  # noqa: E731
+                g = gap(pick(better), pick(worse))
                 rows.append({"claim": claim, "dataset": dataset, "protocol": protocol,
-                             "better": better, "worse": worse, **r, "verdict": verdict})
+                             "better": better, "worse": worse,
+                             **{k: g[k] for k in ("difference", "ci_low", "ci_high", "actions", "windows")},
+                             "verdict": verdict(g, kind=CLAIM_KINDS.get(claim, "beats"))[0]})
     return pd.DataFrame(rows)
 
 
@@ -145,7 +149,7 @@ def ledger_rows(ctx: Context, evaluations: dict[str, dict[str, dict]], iteration
     for claim, (better, worse, datasets) in CLAIMS.items():
         for dataset in (d for d in datasets if ctx.avail.get(d)):
             rows.append(compare(claim, "Table 3", dataset, METRIC, method(better), method(worse),
-                                zero, "05"))
+                                zero, "05", kind=CLAIM_KINDS.get(claim, "beats")))
     return rows
 
 

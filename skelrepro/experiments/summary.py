@@ -120,7 +120,5 @@ def paper_layout(df: pd.DataFrame, dataset: str, protocol: str = "srnn8") -> pd.
 def write_ledger(ctx) -> pd.DataFrame:
     """The claims ledger from every notebook's ``claims_<NN>`` table: ``claims.csv|md``."""
     df = claims.gather(ctx.out_dir)
-    folder = ctx.out_dir / "tables"
-    write_frame(df, "claims", ctx.out_dir, ctx.provenance("claims"), title="The claims ledger")
-    (folder / "claims.md").write_text(claims.to_markdown(df))
+    write_frame(df, "claims", ctx.out_dir, ctx.provenance("claims"), markdown=claims.to_markdown(df))
     return df

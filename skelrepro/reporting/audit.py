@@ -31,8 +31,9 @@ def provenance_problems(out_dir: Path) -> list[str]:
         except (OSError, ValueError) as exc:
             problems.append(f"{path.name}: unreadable ({exc})")
             continue
-        if prov.get("dirty", False) or str(prov.get("commit", "")).endswith("+dirty"):
-            problems.append(f"{path.name}: made from a tree with uncommitted changes")
+        if prov.get("dirty", True) is not False or str(prov.get("commit", "")).endswith("+dirty"):
+            problems.append(f"{path.name}: not known to be made from committed sources "
+                            f"(dirty: {prov.get('dirty', 'not recorded')})")
         if missing := [k for k in SHARED if prov.get(k) is None]:
             problems.append(f"{path.name}: records no {', '.join(missing)}")
         for key in SHARED:

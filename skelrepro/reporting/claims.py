@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from skelrepro.eval.compare import verdict
+from skelrepro.eval.compare import COMPARABLE, verdict
 
-COLUMNS = ["claim", "table", "dataset", "metric", "better", "worse", "paper_difference", "paper_over",
+COLUMNS = ["claim", "kind", "table", "dataset", "metric", "better", "worse", "paper_difference", "paper_over",
            "ours_8", "ours_256", "ci_low", "ci_high", "seeds", "seed_sd", "seed_min", "seed_max",
            "budget_better", "budget_worse", "better_ahead_of_zv", "worse_ahead_of_zv", "actions",
            "verdict", "why", "notebook"]
@@ -23,14 +23,15 @@ README_BEGIN, README_END = "<!-- claims:begin -->", "<!-- claims:end -->"
 
 def row(claim: str, table: str, dataset: str, metric: str, better: str, worse: str, *,
         paper_difference: float, paper_over: str, srnn8: dict | None, win256: dict | None,
-        budgets: tuple[str, str], ahead: tuple[float, float], notebook: str, why: str = "") -> dict:
+        budgets: tuple[str, str], ahead: tuple[float, float], notebook: str, why: str = "",
+        kind: str = "beats") -> dict:
     """One ledger row. ``srnn8``/``win256``: compare.gap on each protocol (None: not
     measured); ``ahead``: how far each side is ahead of zero-velocity on 256 windows
     (zero-velocity's error minus the side's); ``why``: forces an unresolved verdict (a side
-    this profile does not train)."""
+    this profile does not train); ``kind``: what the paper claims (compare.KINDS)."""
     g = win256 or {}
-    v, reason = ("unresolved", why) if why else verdict(g, ahead)
-    return dict(claim=claim, table=table, dataset=dataset, metric=metric, better=better, worse=worse,
+    v, reason = ("unresolved", why) if why else verdict(g, ahead, kind)
+    return dict(claim=claim, kind=kind, table=table, dataset=dataset, metric=metric, better=better, worse=worse,
                 paper_difference=paper_difference, paper_over=paper_over,
                 ours_8=(srnn8 or {}).get("difference", np.nan), ours_256=g.get("difference", np.nan),
                 ci_low=g.get("ci_low", np.nan), ci_high=g.get("ci_high", np.nan),
@@ -88,7 +89,7 @@ def view(ledger: pd.DataFrame) -> pd.DataFrame:
         out[col] = out[col].round(3)
     out["256 windows [95%]"] = [f"{_num(d)} [{_num(lo)}, {_num(hi)}]" for d, lo, hi in
                                zip(out.ours_256, out.ci_low, out.ci_high)]
-    keep = ["claim", "table", "dataset", "better", "worse", "paper_difference", "ours_8",
+    keep = ["claim", "kind", "table", "dataset", "better", "worse", "paper_difference", "ours_8",
             "256 windows [95%]", "seed_sd", "budget_better", "budget_worse", "better_ahead_of_zv",
             "worse_ahead_of_zv", "verdict", "why"]
     return out[keep]
@@ -109,9 +110,12 @@ def to_markdown(ledger: pd.DataFrame) -> str:
              "Differences are worse minus better in mean Euler error (radians) over the horizon, "
              "averaged over the actions both sides have (> 0: the paper's order). The paper's "
              "difference is over the same actions where it prints per-action numbers, else over "
-             "its printed all-action averages. Holds: the 95% window-bootstrap interval on 256 "
-             "windows lies above 0 and so does every seed's difference; contradicted: below 0; "
-             "a side that is not ahead of zero-velocity at its budget leaves the row unresolved.", ""]
+             "its printed all-action averages. A claim that one method beats another holds when "
+             "the 95% window-bootstrap interval on 256 windows lies above 0 and so does every "
+             f"seed's difference, and is contradicted when they all lie below; a claim that two "
+             f"are comparable holds when they all lie within ±{COMPARABLE} rad; 'no better' "
+             f"when they all lie above -{COMPARABLE}. A side that is not ahead of zero-velocity at "
+             "its budget leaves the row unresolved.", ""]
     lines += [markdown_grid(view(ledger)), "", "In words:", ""] + [f"- {sentence(r)}" for r in ledger.itertuples()]
     return "\n".join(lines) + "\n"
 

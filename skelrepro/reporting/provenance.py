@@ -43,10 +43,15 @@ def display_path(path: str | Path) -> str:
         return path.as_posix()
 
 
-def dirty_sources() -> list[str]:
+def dirty_sources() -> list[str] | None:
     """The library and notebook files that differ from the commit (what a table made now
-    could not be regenerated from)."""
-    out = _git("status", "--porcelain", "--untracked-files=no", "--", "skelrepro", "notebooks")
+    could not be regenerated from); None where git cannot tell."""
+    try:
+        out = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                              "skelrepro", "notebooks"], cwd=REPO, capture_output=True, text=True,
+                             timeout=10, check=True).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
     return [line[3:] for line in out.splitlines() if line.strip()]
 
 
@@ -55,7 +60,7 @@ def provenance(profile: str, data_root: str | Path, seeds, started: float, **ext
     root = Path(data_root)
     return {
         "commit": _git("rev-parse", "--short=12", "HEAD") or "unknown",
-        "dirty": bool(dirty_sources()),
+        "dirty": None if (dirty := dirty_sources()) is None else bool(dirty),
         # the trainer whose runs made the table: a table older than the current version
         # cannot be regenerated to the same numbers (runs.CODE_VERSION)
         "trainer_code_version": CODE_VERSION,

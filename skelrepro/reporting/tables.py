@@ -10,8 +10,9 @@ follow one convention, in two labelled columns:
   numbers).
 
 ``delta`` compares like with like: an action's value against its published number, an
-average against ``paper_our_actions``. A published average over actions we do not all
-have gets no delta (it is shown, never subtracted).
+average against ``paper_our_actions``. A table whose paper prints only averages (Tables
+3, 4, 6) gets no delta on them: they are over the paper's full action list, and shown,
+never subtracted.
 """
 from __future__ import annotations
 
@@ -31,6 +32,7 @@ PAPER_COLUMNS_NOTE = ("Paper columns: the number the paper prints (an action's v
                       "numbers over our actions; delta compares our value with the latter "
                       "(like with like), and an action's value with its published number.")
 AGGREGATES = ("average", "std")
+ZV = "zero-velocity"  # the name every zero-velocity row starts with (reporting/names.py)
 CMU_HORIZON_NOTE = ("CMU horizons are frames, labelled as the papers do (frame t = (t + 1) x 40 ms, "
                     "25 fps); the files play faster than that (step periods in "
                     "results/tables/frame_rate.md, notebook 01), so CMU 'ms' labels are nominal.")
@@ -122,10 +124,27 @@ def behind_zero_velocity(grp: pd.DataFrame) -> dict[tuple[str, str], tuple[float
     protocol, horizon) whose average over actions is not below zero-velocity's: a model that
     has not learned enough at its budget for its row to be read as a reproduction."""
     avg = grp[grp["action"] == "average"]
-    zero = {r.metric: r.value for r in avg.itertuples() if str(r.method).startswith("zero-velocity")}
-    return {(r.method, r.metric): (r.value, zero[r.metric]) for r in avg.itertuples()
-            if r.metric in zero and not str(r.method).startswith("zero-velocity")
-            and not pd.isna(r.value) and r.value >= zero[r.metric]}
+    zero = {(r.method, r.metric): r.value for r in avg.itertuples() if str(r.method).startswith(ZV)}
+    out = {}
+    for r in avg.itertuples():
+        if str(r.method).startswith(ZV) or pd.isna(r.value):
+            continue
+        z = zero.get((reference_of(r.method, {m for m, _ in zero}), r.metric))
+        if z is not None and r.value >= z:
+            out[(r.method, r.metric)] = (r.value, z)
+    return out
+
+
+def reference_of(method: str, references: set[str]) -> str | None:
+    """The zero-velocity row a method is read against: the one its qualifier names
+    ('SkelNet (ours, value read as variance)' -> 'zero-velocity (value read as variance)'),
+    else the only one, else the plain one."""
+    named = [z for z in references if z != ZV and z[len(ZV):].strip(" ()") in method]
+    if named:
+        return named[0]
+    if len(references) == 1:
+        return next(iter(references))
+    return ZV if ZV in references else None
 
 
 def to_markdown(df: pd.DataFrame, title: str) -> str:
@@ -212,8 +231,9 @@ def average_view(df: pd.DataFrame, index: tuple[str, ...] = ("method",)) -> pd.D
 
 
 def write_frame(df: pd.DataFrame, name: str, out_dir: str | Path, provenance: dict,
-                title: str | None = None) -> Path:
-    """Any other table (claims, diagnostics): CSV, a plain Markdown grid and provenance."""
+                title: str | None = None, markdown: str | None = None) -> Path:
+    """Any other table (claims, diagnostics): CSV, a plain Markdown grid (or ``markdown``)
+    and provenance."""
     folder = Path(out_dir) / "tables"
     folder.mkdir(parents=True, exist_ok=True)
     csv_path = folder / f"{name}.csv"
@@ -222,6 +242,8 @@ def write_frame(df: pd.DataFrame, name: str, out_dir: str | Path, provenance: di
     lines = [f"# {title or name}", "", "| " + " | ".join(map(str, df.columns)) + " |",
              "|" + "---|" * len(df.columns)]
     lines += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in df.itertuples(index=False)]
+    if markdown is not None:
+        lines = [markdown.rstrip("\n")]
     lines += ["", "Provenance: " + ", ".join(f"{k}={v}" for k, v in provenance.items()
                                             if k in ("commit", "profile", "data", "seeds", "wall_s"))]
     _atomic_text(folder / f"{name}.md", "\n".join(lines) + "\n")
