@@ -37,8 +37,9 @@ def gap(better: Side, worse: Side, frames=None, n_boot: int = 2000,
 
     The bootstrap resamples each action's windows with replacement, the same windows for
     both sides (paired), from the seed-mean errors: it measures what the test windows
-    alone can move. Seed ``i`` of one side is paired with seed ``i`` of the other (a side
-    with one seed serves every seed); ``seed_sd`` is the sample std of the per-seed gaps.
+    alone can move. Seed ``i`` of one side is paired with seed ``i`` of the other, by
+    position (a side with one seed serves every seed); ``seed_sd`` is the sample std of the
+    per-seed gaps; ``windows`` the fewest windows of an action.
     """
     keys = sorted(set(better) & set(worse))
     empty = dict(difference=np.nan, ci_low=np.nan, ci_high=np.nan, seeds=0, seed_sd=np.nan,
