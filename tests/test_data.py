@@ -150,3 +150,21 @@ def test_check_refuses_what_the_notebooks_would(synthetic_copy, capsys):
         load(H36M, synthetic_copy, "walking")
     with pytest.raises(DataError, match="walking_1.txt and"):  # not a silently dropped dataset
         available(synthetic_copy)
+
+
+def test_check_refuses_a_copy_where_other_dims_vary_as_loading_would(synthetic_copy, capsys):
+    """A training file in which a column that never moves in the standard release varies:
+    loading refuses such a copy, so the check refuses it first, naming the statistics set."""
+    path = synthetic_copy / "h3.6m/dataset/S1/walking_1.txt.gz"
+    rows = [line.split(",") for line in gzip.decompress(path.read_bytes()).decode().splitlines()]
+    still = next(c for c in range(len(rows[0])) if c not in H36M.used_dims and c >= 6)
+    for i, row in enumerate(rows):
+        row[still] = f"{0.01 * (i % 7):.6f}"
+    path.write_bytes(gzip.compress(("\n".join(",".join(r) for r in rows) + "\n").encode()))
+    (synthetic_copy / "MANIFEST.tsv").unlink()
+    with pytest.raises(DataError, match="dims vary in the training data"):
+        load(H36M, synthetic_copy, "walking")
+    assert cli(["data", "check", str(synthetic_copy)]) == 1
+    out = capsys.readouterr().out
+    assert "dims vary in the training data of walking, the standard" in out
+    assert "every action (pooled)" in out

@@ -9,6 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
+from skelrepro.data.dataset import STD_EPS
 from skelrepro.data.io import DataError, find_motion_file, read_motion_file
 from skelrepro.data.manifest import read_manifest, verify_file
 from skelrepro.data.specs import DATASETS, DatasetSpec, SeqId
@@ -45,24 +48,63 @@ class DatasetReport:
         return [a.action for a in self.actions if a.evaluable]
 
 
+Moments = tuple[int, np.ndarray, np.ndarray]  # frames, per-dim mean, per-dim sum of squared deviations
+
+
 def _status(spec: DatasetSpec, folder: Path, seq: SeqId, manifest: dict, root: Path):
-    """('ok' | 'missing' | an error message, name, frames at 25 fps) for one sequence file."""
+    """('ok' | 'missing' | an error message, name, frames at 25 fps, the full-rate file's
+    moments) for one sequence file."""
     stem = spec.stem(folder, seq)
     name = str(stem.relative_to(folder))
     try:
         path = find_motion_file(stem)
         if path is None:
-            return "missing", name, 0
-        frames = (len(read_motion_file(path, spec.n_cols)) + 1) // 2  # the protocol's 25 fps
+            return "missing", name, 0, None
+        data = read_motion_file(path, spec.n_cols)
     except DataError as exc:
-        return str(exc), name, 0
+        return str(exc), name, 0, None
     rel = str(path.relative_to(root)).removesuffix(".gz")
     row = manifest.get(rel)
     if row is not None:
         problem = verify_file(path, row)
         if problem:
-            return f"{path}: {problem}", name, 0
-    return "ok", name, frames
+            return f"{path}: {problem}", name, 0, None
+    mean = data.mean(axis=0)
+    moments = (len(data), mean, ((data - mean) ** 2).sum(axis=0))
+    return "ok", name, (len(data) + 1) // 2, moments  # frames at the protocol's 25 fps
+
+
+def _pooled_std(parts: list[Moments]) -> np.ndarray:
+    """The per-dim std (ddof 0) of the files' frames concatenated, from their moments."""
+    n, mean, m2 = parts[0]
+    for k, mu, q in parts[1:]:
+        delta = mu - mean
+        total = n + k
+        mean = mean + delta * k / total
+        m2 = m2 + q + delta ** 2 * n * k / total
+        n = total
+    return np.sqrt(m2 / n)
+
+
+def _varying_dims(spec: DatasetSpec, folder: Path, train: dict[str, list[Moments]]) -> list[str]:
+    """The check loading makes (dataset.load): exactly the standard dims vary in the training
+    files of every statistics set a run can take: each action's own and every action's
+    pooled, with and without the first training file held out for validation."""
+    sets = {f"{action}{' (first file held out)' if held else ''}": parts[held:]
+            for action, parts in train.items() for held in (0, 1)}
+    every = [p for parts in train.values() for p in parts]
+    held_out = [p for parts in train.values() for p in parts[1:]]
+    sets.update({"every action (pooled)": every, "every action (pooled, first files held out)": held_out})
+    errors = []
+    for label, parts in sets.items():
+        if not parts:
+            continue
+        used = tuple(np.flatnonzero(_pooled_std(parts) >= STD_EPS))
+        if used != spec.used_dims:
+            errors.append(f"{folder}: {len(used)} dims vary in the training data of {label}, the "
+                          f"standard {spec.title} protocol uses {len(spec.used_dims)}; the files are "
+                          "not the standard release")
+    return errors
 
 
 def _too_short(spec: DatasetSpec, test: list[tuple[str, str, int]]) -> str:
@@ -80,21 +122,25 @@ def check_dataset(spec: DatasetSpec, root: str | Path) -> DatasetReport:
         return DatasetReport(spec, None, errors=[str(exc)])
     manifest = read_manifest(root)
     report = DatasetReport(spec, folder)
+    moments: dict[str, list[Moments]] = {}
     for action in spec.actions:
         train = [_status(spec, folder, s, manifest, root) for s in spec.train_ids(action)]
         test = [_status(spec, folder, s, manifest, root) for s in spec.test_ids(action)]
-        for status, _, _ in train + test:
+        for status, _, _, _ in train + test:
             if status not in ("ok", "missing"):
                 report.errors.append(status)
-        missing = [name for status, name, _ in train + test if status == "missing"]
+        missing = [name for status, name, _, _ in train + test if status == "missing"]
+        moments[action] = [m for status, _, _, m in train if status == "ok"]
         report.actions.append(ActionStatus(
             action,
-            test_ok=all(s == "ok" for s, _, _ in test),
-            n_train=sum(s == "ok" for s, _, _ in train),
+            test_ok=all(s == "ok" for s, _, _, _ in test),
+            n_train=sum(s == "ok" for s, _, _, _ in train),
             n_train_expected=len(train),
             missing=missing,
-            reason=_too_short(spec, test),
+            reason=_too_short(spec, [t[:3] for t in test]),
         ))
+    if not report.errors:
+        report.errors += _varying_dims(spec, folder, {a: m for a, m in moments.items() if m})
     return report
 
 
@@ -118,7 +164,7 @@ def evaluable_actions(spec: DatasetSpec, root: str | Path) -> list[str]:
     manifest = read_manifest(root)
     out = []
     for a in spec.actions:
-        test = [_status(spec, folder, s, manifest, root) for s in spec.test_ids(a)]
+        test = [_status(spec, folder, s, manifest, root)[:3] for s in spec.test_ids(a)]
         errors = [status for status, _, _ in test if status not in ("ok", "missing")]
         if errors:
             raise DataError("; ".join(errors))
