@@ -17,7 +17,7 @@ from skelrepro.data.specs import DatasetSpec, SeqId
 
 StatsMode = Literal["per_action", "pooled"]
 STD_EPS = 1e-4
-STANDARD_RATE = 2  # every 2nd row of the 50 Hz files: the 25 fps every protocol uses
+STANDARD_RATE = 2  # every 2nd row of the recorded files (Human3.6M: 50 Hz): the 25 fps every protocol labels
 
 
 @dataclass
