@@ -5,6 +5,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from skelrepro.data.io import DataError
 from skelrepro.eval.compare import gap, side, verdict
 from skelrepro.reporting import claims
 
@@ -91,6 +92,10 @@ def test_the_ledger_gathers_every_notebook_and_the_readme_block_follows_it(tmp_p
     assert claims.with_glance(new, ledger) == new
     with pytest.raises(ValueError, match="claims:begin"):
         claims.with_glance("# no block\n", ledger)
+    old = claims.frame([_row()]).drop(columns=["kind"])
+    old.to_csv(tmp_path / "tables" / "claims_05.csv", index=False)
+    with pytest.raises(DataError, match="claims_05.csv: no column kind .*re-run notebook 05"):
+        claims.gather(tmp_path)
 
 
 def test_the_committed_readme_shows_the_committed_ledger():

@@ -46,3 +46,22 @@ def test_a_table_of_both_horizons_gives_each_table_its_own(tmp_path):
     pd.DataFrame(rows).to_csv(tmp_path / "tables" / "table1_nearest.csv", index=False)
     found, _ = summary.load(tmp_path)
     assert list(found["Table 1(a)"].metric) == ["MoF25"] and list(found["Table 1(b)"].metric) == ["MoF10"]
+
+
+def test_a_cell_of_a_model_behind_zero_velocity_is_flagged_and_drawn_hollow(tmp_path):
+    from skelrepro.reporting import plots
+    from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
+    rows = []
+    for method, values in (("SkelNet (ours)", (0.9, 1.1)), ("zero-velocity", (0.95, 1.0))):
+        for a, v in zip(("walking", "eating"), values):
+            rows += summary_rows("h36m", "srnn8", method, a, {"MoF25": v}, 25, 8)
+    df = attach_paper(with_aggregates(rows), "table1a", {"SkelNet (ours)": "SkelNet"})
+    (tmp_path / "tables").mkdir()
+    df.to_csv(tmp_path / "tables" / "table1a.csv", index=False)
+    c = summary.cells(summary.load(tmp_path)[0])
+    assert len(c) and c["behind_zero_velocity"].all()  # 1.000 against zero-velocity's 0.975
+    fig = plots.plot_cells(c, "t")
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "hollow: not ahead of zero-velocity (not a reproduction)" in labels
+    hollow = [col for ax in fig.axes for col in ax.collections if len(col.get_offsets())]
+    assert all(len(col.get_facecolors()) == 0 or col.get_facecolors()[:, 3].max() == 0 for col in hollow)

@@ -12,7 +12,8 @@ from pathlib import Path
 import pandas as pd
 
 from skelrepro.reporting import claims
-from skelrepro.reporting.tables import AGGREGATES, main_rows, paper_cell, write_frame
+from skelrepro.reporting.tables import (AGGREGATES, behind_zero_velocity, main_rows, paper_cell,
+                                        write_frame)
 
 # paper table -> the result tables that hold its rows (notebooks 02-05, 08, 09)
 SOURCES = {
@@ -53,19 +54,24 @@ def load(out_dir: str | Path) -> tuple[dict[str, pd.DataFrame], list[str]]:
 
 def cells(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
     """Every number the paper prints that we measured (one row each, tidy): an action's
-    value or a printed average. ``paper`` is what ours is compared with, like with like
+    value or a printed average; ``behind_zero_velocity`` marks a method whose average is not
+    below zero-velocity's in the same table section. ``paper`` is what ours is compared with, like with like
     (the printed number for an action; for an average, the paper's per-action numbers over
     our actions); a printed average over actions we do not all have has none (NaN). The
     standard deviation over actions is not a cell (it is not a result)."""
     keep = ["table", "dataset", "method", "group", "action", "metric", "value", "published",
-            "paper", "delta", "source"]
+            "paper", "delta", "behind_zero_velocity", "source"]
     out = []
     for table, df in tables.items():
+        section = [c for c in ("dataset", "protocol", "t_out") if c in df]
+        behind = {(*key, m, k) for key, grp in df.groupby(section, sort=False, dropna=False)
+                  for m, k in behind_zero_velocity(grp)}
         sel = df[df["paper_published"].notna() & df["value"].notna() & (df["action"] != "std")]
         group = GROUPS.get(table)
         like = sel["paper_published"].where(sel["action"] != "average", sel["paper_our_actions"])
+        flag = [(*(getattr(r, c) for c in section), r.method, r.metric) in behind for r in sel.itertuples()]
         out.append(sel.assign(table=table, group=group if group else sel["method"],
-                              published=sel["paper_published"], paper=like))
+                              published=sel["paper_published"], paper=like, behind_zero_velocity=flag))
     if not out:
         return pd.DataFrame(columns=keep)
     return pd.concat(out, ignore_index=True)[keep].drop_duplicates(["table", "dataset", "method", "action", "metric"])

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from skelrepro.data.io import DataError
 from skelrepro.eval.compare import COMPARABLE, verdict
 
 COLUMNS = ["claim", "kind", "table", "dataset", "metric", "better", "worse", "paper_difference", "paper_over",
@@ -68,8 +69,14 @@ def sentence(r) -> str:
 def gather(out_dir: str | Path) -> pd.DataFrame:
     """Every notebook's comparisons (``tables/claims_*.csv``), in notebook order."""
     paths = sorted((Path(out_dir) / "tables").glob("claims_[0-9][0-9].csv"))
-    frames = [pd.read_csv(p, keep_default_na=True) for p in paths]
-    frames = [f for f in frames if not f.empty]
+    frames = []
+    for path in paths:
+        df = pd.read_csv(path, keep_default_na=True)
+        if missing := [c for c in COLUMNS if c not in df]:
+            raise DataError(f"{path}: no column {', '.join(missing)} (written by an older version); "
+                            f"re-run notebook {path.stem[-2:]}")
+        if not df.empty:
+            frames.append(df)
     if not frames:
         return frame([])
     df = pd.concat(frames, ignore_index=True)

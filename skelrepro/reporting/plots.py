@@ -506,7 +506,9 @@ def plot_merge_weights(weights: pd.DataFrame, title: str = "") -> plt.Figure:
 def plot_cells(cells: pd.DataFrame, title: str = "") -> plt.Figure:
     """Ours against the paper's number for every published cell, one point per cell,
     coloured by method (``group``; each group its own colour and marker), one panel per
-    dataset; on the diagonal we reproduce the paper. One legend for both panels, below them."""
+    dataset; on the diagonal we reproduce the paper. A method not ahead of zero-velocity in
+    its table (``behind_zero_velocity``) is drawn hollow, and the legend says so. One legend
+    for both panels, below them."""
     datasets = list(dict.fromkeys(cells["dataset"])) or ["h36m"]
     styles = row_styles(cells["group"])
     fig, axes = plt.subplots(1, len(datasets), figsize=(4.6 * len(datasets), 5.0), squeeze=False,
@@ -514,10 +516,18 @@ def plot_cells(cells: pd.DataFrame, title: str = "") -> plt.Figure:
     entries: dict[str, object] = {}
     for ax, dataset in zip(axes[0], datasets):
         sel = cells[cells.dataset == dataset]
+        behind = sel["behind_zero_velocity"] if "behind_zero_velocity" in sel else pd.Series(False, sel.index)
         for group, grp in sel.groupby("group", sort=False):
-            entries.setdefault(group, ax.scatter(grp.paper, grp.value, s=16, alpha=0.75, label=group,
-                                                 color=styles[group]["color"],
-                                                 marker=styles[group]["marker"]))
+            ahead, lagging = grp[~behind[grp.index]], grp[behind[grp.index]]
+            style = dict(s=16, alpha=0.75, color=styles[group]["color"], marker=styles[group]["marker"])
+            if len(ahead):
+                entries.setdefault(group, ax.scatter(ahead.paper, ahead.value, label=group, **style))
+            if len(lagging):
+                hollow = ax.scatter(lagging.paper, lagging.value, facecolors="none",
+                                    edgecolors=style.pop("color"), **style)
+                entries.setdefault(group, hollow)
+                entries.setdefault("hollow: not ahead of zero-velocity (not a reproduction)",
+                                   ax.scatter([], [], s=16, facecolors="none", edgecolors="gray"))
         both = pd.concat([sel.paper, sel.value]).dropna() if len(sel) else pd.Series([0.0, 1.0])
         if both.empty:
             both = pd.Series([0.0, 1.0])
