@@ -6,7 +6,8 @@
 
 Each notebook receives the same parameters (profile, data_dir, out_dir, device, jobs; the
 paths relative to the repository) and writes its tables and figures under ``out_dir``; the
-executed copies go to ``out_dir/executed``. A failing notebook stops the run with a non-zero exit status.
+executed copies go to ``out_dir/executed``, with ``run_times.csv``: how long each notebook
+took, on which commit and machine. A failing notebook stops the run with a non-zero exit status.
 """
 from __future__ import annotations
 
@@ -21,9 +22,15 @@ import pandas as pd
 from skelrepro.data.io import DataError
 from skelrepro.experiments.context import context
 from skelrepro.reporting import claims
-from skelrepro.reporting.provenance import REPO, dirty_sources, display_path
+from skelrepro.reporting.provenance import REPO, commit, dirty_sources, display_path, machine
 
 NOTEBOOKS = REPO / "notebooks"
+
+
+def in_order() -> list[Path]:
+    """The notebooks in the order they run: by number, the summary last, as it reads the
+    tables every other notebook writes."""
+    return sorted(NOTEBOOKS.glob("[0-9][0-9]_*.ipynb"), key=lambda p: (p.stem.endswith("_summary"), p.name))
 
 
 def run(profile: str, data_dir: str | None, out_dir: str | None,
@@ -49,8 +56,8 @@ def run(profile: str, data_dir: str | None, out_dir: str | None,
                             f"first: {', '.join(dirty[:5])}" + (" ..." if len(dirty) > 5 else ""))
     executed = ctx.out_dir / "executed"
     executed.mkdir(parents=True, exist_ok=True)
-    # in order, the summary last: it reads the tables every other notebook writes
-    paths = sorted(NOTEBOOKS.glob("[0-9][0-9]_*.ipynb"), key=lambda p: (p.stem.endswith("_summary"), p.name))
+    times = read_times(executed / "run_times.csv")
+    paths = in_order()
     if notebooks:
         paths = [p for p in paths if p.stem in notebooks or p.stem[:2] in notebooks]
         if not paths:
@@ -66,13 +73,43 @@ def run(profile: str, data_dir: str | None, out_dir: str | None,
                 parameters={"profile": profile, "data_dir": data, "out_dir": display_path(ctx.out_dir),
                             "device": device, "jobs": jobs},
             )
-        print(f"[{profile}] {nb.name} done in {time.time() - start:.1f} s", flush=True)
+        seconds = time.time() - start
+        print(f"[{profile}] {nb.name} done in {seconds:.1f} s", flush=True)
+        times = record_time(times, executed / "run_times.csv", nb.stem, seconds, profile)
         done.append(executed / nb.name)
     ledger = ctx.out_dir / "tables" / "claims.csv"
     if ctx.out_dir.resolve() == (REPO / "results").resolve() and ledger.is_file():
         readme = REPO / "README.md"  # its claims at a glance follow the ledger just written
         readme.write_text(claims.with_glance(readme.read_text(), pd.read_csv(ledger).fillna({"why": ""})))
     return done
+
+
+TIME_COLUMNS = ["notebook", "seconds", "profile", "commit", "machine", "finished"]
+
+
+def read_times(path: Path) -> pd.DataFrame:
+    """The run times recorded so far (one row per notebook); checked before anything runs."""
+    if not path.is_file():
+        return pd.DataFrame(columns=TIME_COLUMNS)
+    try:
+        times = pd.read_csv(path, dtype=str)
+    except (OSError, ValueError) as exc:
+        raise DataError(f"{display_path(path)}: unreadable ({exc}); delete it to start afresh") from exc
+    if list(times.columns) != TIME_COLUMNS:
+        raise DataError(f"{display_path(path)}: columns {list(times.columns)}, expected {TIME_COLUMNS}; "
+                        "delete it to start afresh")
+    return times
+
+
+def record_time(times: pd.DataFrame, path: Path, notebook: str, seconds: float, profile: str) -> pd.DataFrame:
+    """Replace the notebook's row with this execution's; a run of some notebooks keeps the rest."""
+    row = pd.DataFrame([[notebook, f"{seconds:.1f}", profile, commit(), machine(),
+                         time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())]], columns=TIME_COLUMNS)
+    times = pd.concat([times[times["notebook"] != notebook], row]).sort_values("notebook")
+    tmp = path.with_name(path.name + ".tmp")
+    times.to_csv(tmp, index=False)
+    tmp.replace(path)
+    return times
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -2,8 +2,10 @@
 import json
 
 import nbformat
+import pytest
 
 from skelrepro.reporting.audit import audit
+from skelrepro.reporting.provenance import REPO
 
 PROV = {"commit": "abc", "dirty": False, "trainer_code_version": 2, "data": "manifest-1",
         "profile": "cpu", "data_path": "../shared/data"}
@@ -27,6 +29,9 @@ def _folder(tmp_path, **changes):
         (out / "tables" / f"{name}.csv").write_text("a,b\n1,2\n")
     _notebook(sources / "02_skelnet.ipynb", "x = 1")
     _notebook(out / "executed" / "02_skelnet.ipynb", changes.get("code", "x = 1"), injected="profile = 'cpu'")
+    (out / "executed" / "run_times.csv").write_text(
+        "notebook,seconds,profile,commit,machine,finished\n"
+        f"02_skelnet,61.0,cpu,{changes.get('timed_on', 'abc')},x86_64 2 cpus,2026-12-18T12:00:00Z\n")
     return out, sources
 
 
@@ -56,3 +61,22 @@ def test_an_executed_notebook_whose_code_differs_from_its_source_fails(tmp_path)
     out, sources = _folder(tmp_path, code="x = 2")
     assert audit(out, sources, forbidden=[]) == [
         "executed/02_skelnet.ipynb: its code differs from notebooks/02_skelnet.ipynb"]
+
+
+def test_run_times_must_cover_every_notebook_and_come_from_the_same_commit(tmp_path):
+    out, sources = _folder(tmp_path, timed_on="older")
+    assert audit(out, sources, forbidden=[]) == [
+        "executed/run_times.csv: times from commits no table was made on: older"]
+    _notebook(out / "executed" / "01_data.ipynb", "x = 1")
+    _notebook(sources / "01_data.ipynb", "x = 1")
+    assert "executed/run_times.csv: no time for 01_data" in audit(out, sources, forbidden=[])
+    (out / "executed" / "run_times.csv").unlink()
+    assert "executed/run_times.csv: missing" in audit(out, sources, forbidden=[])[0]
+
+
+def test_the_committed_results_are_one_clean_regeneration():
+    """What a reader trusts: results/ as committed, every check above at once."""
+    if not (REPO / "results" / "tables" / "claims.csv").is_file():
+        pytest.skip("results/ predates the cpu regeneration that writes claims.csv (issue 18); "
+                    "`python -m skelrepro.reporting.audit results` lists what it will replace")
+    assert audit(REPO / "results") == []

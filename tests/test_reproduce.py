@@ -8,7 +8,7 @@ import pytest
 from skelrepro.data.io import DataError
 from skelrepro.experiments.context import context
 from skelrepro.reporting.provenance import REPO
-from skelrepro.reproduce import main, run
+from skelrepro.reproduce import main, read_times, record_time, run
 from skelrepro.training.runs import CODE_VERSION
 
 
@@ -26,6 +26,9 @@ def test_runner_writes_tables_with_provenance(tmp_path, synthetic_root):
     assert prov["commit"] and prov["wall_s"] >= 0
     assert prov["data_path"] == "synthetic"
     assert prov["trainer_code_version"] == CODE_VERSION
+    times = pd.read_csv(out / "executed/run_times.csv")
+    assert list(times["notebook"]) == ["01_data"] and times["seconds"].iloc[0] > 0
+    assert times["commit"].iloc[0] == prov["commit"] and times["profile"].iloc[0] == "smoke"
 
 
 @pytest.mark.slow
@@ -51,3 +54,16 @@ def test_real_profiles_need_a_data_folder(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     assert main(["--profile", "cpu", "--data", str(tmp_path / "empty")]) == 2
     assert "no evaluable Human3.6M or CMU action" in capsys.readouterr().err
+
+
+def test_run_times_keep_one_row_per_notebook_and_refuse_a_damaged_file(tmp_path):
+    path = tmp_path / "run_times.csv"
+    times = record_time(read_times(path), path, "02_skelnet", 12.34, "cpu")
+    times = record_time(times, path, "01_data", 5.0, "cpu")
+    times = record_time(read_times(path), path, "02_skelnet", 20.0, "cpu")  # re-run: replaced
+    assert list(times["notebook"]) == ["01_data", "02_skelnet"]
+    assert pd.read_csv(path)["seconds"].tolist() == [5.0, 20.0]
+    assert not list(tmp_path.glob("*.tmp"))
+    path.write_text("not,a,timing\nfile\n")
+    with pytest.raises(DataError, match=r"run_times.csv: columns .*expected"):
+        read_times(path)

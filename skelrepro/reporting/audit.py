@@ -4,6 +4,7 @@ from committed sources; no machine's paths; executed notebooks that ran today's 
 """
 from __future__ import annotations
 
+import csv
 import json
 import re
 import tempfile
@@ -69,6 +70,19 @@ def code_cells(path: Path) -> list[str]:
 
 def notebook_problems(out_dir: Path, sources: Path) -> list[str]:
     problems = []
+    names = sorted(p.stem for p in (out_dir / "executed").glob("*.ipynb"))
+    times = out_dir / "executed" / "run_times.csv"
+    if names and not times.is_file():
+        problems.append("executed/run_times.csv: missing (the runner records each notebook's time there)")
+    elif names:
+        rows = {r["notebook"]: r for r in csv.DictReader(times.open())}
+        if missing := [n for n in names if n not in rows]:
+            problems.append(f"executed/run_times.csv: no time for {', '.join(missing)}")
+        commits = {str(json.loads(p.read_text()).get("commit"))
+                   for p in (out_dir / "tables").glob("*.provenance.json")}
+        if other := sorted({r.get("commit") for r in rows.values()} - commits):
+            problems.append("executed/run_times.csv: times from commits no table was made on: "
+                            + ", ".join(map(str, other)))
     for executed in sorted((out_dir / "executed").glob("*.ipynb")):
         source = sources / executed.name
         if not source.is_file():

@@ -55,11 +55,19 @@ def dirty_sources() -> list[str] | None:
     return [line[3:] for line in out.splitlines() if line.strip()]
 
 
+def machine() -> str:
+    return f"{platform.machine()} {os.cpu_count()} cpus, {platform.system()}"
+
+
+def commit() -> str:
+    return _git("rev-parse", "--short=12", "HEAD") or "unknown"
+
+
 def provenance(profile: str, data_root: str | Path, seeds, started: float, **extra) -> dict:
     """``started``: time.time() when the table's work began."""
     root = Path(data_root)
     return {
-        "commit": _git("rev-parse", "--short=12", "HEAD") or "unknown",
+        "commit": commit(),
         "dirty": None if (dirty := dirty_sources()) is None else bool(dirty),
         # the trainer whose runs made the table: a table older than the current version
         # cannot be regenerated to the same numbers (runs.CODE_VERSION)
@@ -69,7 +77,7 @@ def provenance(profile: str, data_root: str | Path, seeds, started: float, **ext
         "data_path": "synthetic" if is_synthetic(root) else display_path(root),
         "seeds": list(seeds),
         "wall_s": round(time.time() - started, 1),
-        "machine": f"{platform.machine()} {os.cpu_count()} cpus, {platform.system()}",
+        "machine": machine(),
         "torch": torch.__version__,
         "torch_threads": torch.get_num_threads(),
         "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
