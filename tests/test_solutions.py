@@ -49,6 +49,7 @@ def test_01_the_paper_number_is_one_draw_of_32(ctx):
     assert len(spread) == 32
     assert spread["MoF25"].iloc[0] == pytest.approx(srnn8.summary()["MoF25"])  # set 0 = srnn8
     assert spread["MoF25"].std() > 0
+    assert spread.loc[spread["MoF25"].idxmin(), "rank"] == 1 and spread["rank"].max() <= 32
     moved = m.kept_dims_matter(ctx, "h36m", "walking")
     assert moved["scored joint turned"] != moved["error"]
     assert np.isnan(moved["unscored joint turned"]) or moved["unscored joint turned"] == moved["error"]
@@ -71,8 +72,9 @@ def test_03_the_variance_reading_is_noisier_and_the_test_noise_fixed(ctx):
 
 def test_04_the_formulas_count_and_averaging_is_a_merge():
     m = solutions("ex04_skeltnet")
-    formula, counted = m.crnn_parameters()
-    assert formula == counted
+    formula, counted, layers = m.crnn_parameters()
+    assert formula == counted == sum(layers.values())
+    assert max(layers, key=layers.get) == "GRU gates"
     assert m.merge_by_averaging() < 1e-6
 
 
@@ -102,7 +104,8 @@ def test_06_the_cells_give_the_verdicts():
 def test_07_the_gap_and_the_96_columns():
     m = solutions("ex07_cmu_gap")
     gap = m.generalization_gap(pd.read_csv(RESULTS / "tables" / "cmu_gap_curves.csv"))
-    assert len(gap) >= 2 and gap.iloc[:, 0].notna().all()
+    assert len(gap) >= 2 and gap.notna().all().all()
+    assert (gap["growth"] == gap["last snapshot"] - gap["first snapshot"]).all()
     cut = m.first_96_columns(RESULTS / "predictions" / "table1a")
     assert len(cut) and (cut["first 96"] <= cut["every column"] + 1e-12).all()
 

@@ -12,12 +12,13 @@ from skelrepro.models.zero_velocity import zero_velocity
 
 def eight_window_spread(ctx, dataset: str, action: str) -> pd.DataFrame:
     """Exercise 1.1: the 256 windows cut into 32 disjoint sets of 8; zero-velocity's MoF25
-    on each. The first set is srnn8 itself: the paper's number is one draw of 32."""
+    on each, and its rank. The first set is srnn8 itself: the paper's number is one draw of 32."""
     data = eval_data(dataset, ctx.root, action)
     ev = evaluate(data, action, "win256", 25, zero_velocity)
     per_window = ev.errors.mean(axis=1)  # MoF25 of each window
     sets = per_window[: len(per_window) // 8 * 8].reshape(-1, 8).mean(axis=1)
-    return pd.DataFrame({"set": np.arange(len(sets)), "MoF25": sets})
+    return pd.DataFrame({"set": np.arange(len(sets)), "MoF25": sets,
+                         "rank": pd.Series(sets).rank(method="min").astype(int)})  # 1: the lowest error
 
 
 def kept_dims_matter(ctx, dataset: str, action: str, frame: int = 9) -> dict[str, float]:

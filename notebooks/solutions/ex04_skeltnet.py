@@ -8,16 +8,18 @@ from skelrepro.models.merging import VARIANTS as MERGING
 from skelrepro.models.merging import Merging
 
 
-def crnn_parameters(dim: int = 54) -> tuple[int, int]:
-    """Exercise 4.1: the C-RNN's parameters by formula: the GRU's gates (D + H) 2H + 2H and
-    candidate (D + H) H + H, the projection H P + P, the hidden layer P F + F and the output
-    F D + D; beside the built model's count."""
+def crnn_parameters(dim: int = 54) -> tuple[int, int, dict[str, int]]:
+    """Exercise 4.1: the C-RNN's parameters by formula, layer by layer: the GRU's gates
+    (D + H) 2H + 2H and candidate (D + H) H + H, the projection H P + P, the hidden layer
+    P F + F and the output F D + D; their total beside the built model's count."""
     c = VARIANTS["crnn"]
     H, P, F = c.hidden, c.projection, c.fc
-    formula = (dim + H) * 2 * H + 2 * H + (dim + H) * H + H + H * P + P + P * F + F + F * dim + dim
-    model = CRNN(c, dim, torch.Generator().manual_seed(0))
+    layers = {"GRU gates": (dim + H) * 2 * H + 2 * H, "GRU candidate": (dim + H) * H + H,
+              "projection": H * P + P, "hidden layer": P * F + F, "output": F * dim + dim}
+    formula = sum(layers.values())
     assert formula == parameter_count(c, dim)
-    return formula, sum(p.numel() for p in model.parameters())
+    model = CRNN(c, dim, torch.Generator().manual_seed(0))
+    return formula, sum(p.numel() for p in model.parameters()), layers
 
 
 def merge_by_averaging(t_out: int = 10, dim: int = 54) -> float:

@@ -9,12 +9,17 @@ from skelrepro.reporting.export import rescore
 
 
 def generalization_gap(curves: pd.DataFrame) -> pd.DataFrame:
-    """Exercise 7.1: for each configuration, validation minus training MoF25 at its last
-    snapshot (action "average"): over-fitting shows as a gap that grows with training."""
+    """Exercise 7.1: for each configuration, validation minus training MoF25 (action
+    "average") at its first and last snapshot: over-fitting shows as a gap that grows."""
     avg = curves[(curves["action"] == "average") & curves["iteration"].notna()]
-    last = avg[avg["iteration"] == avg.groupby("label")["iteration"].transform("max")]
-    wide = last.pivot_table(index="label", columns="split", values="value")
-    return (wide["val"] - wide["train"]).rename("validation - training").sort_values().to_frame()
+    out = {}
+    for name, pick in (("first snapshot", "min"), ("last snapshot", "max")):
+        at = avg[avg["iteration"] == avg.groupby("label")["iteration"].transform(pick)]
+        wide = at.pivot_table(index="label", columns="split", values="value")
+        out[name] = wide["val"] - wide["train"]
+    gap = pd.DataFrame(out)
+    gap["growth"] = gap["last snapshot"] - gap["first snapshot"]
+    return gap.sort_values("last snapshot")
 
 
 def first_96_columns(folder: str | Path) -> pd.DataFrame:

@@ -33,8 +33,11 @@ def choose_on_test(ctx, dataset: str, t_out: int = 25, grid=((1, 5), (1, 10))) -
 def short_from_long(observed: np.ndarray) -> float:
     """Exercise 8.2: CSS's short-term rows are the first 10 frames of its 25-frame rollout.
     With an autoregressive stand-in, check that reading them that way changes nothing."""
-    def rollout(obs, t):  # frame k depends on frames before it only
-        return np.cumsum(np.repeat(obs[:, -1:], t, axis=1), axis=1) * 0.5
+    def rollout(obs, t):  # constant velocity, each predicted frame fed back as the next input
+        frames = [obs[:, -2], obs[:, -1]]
+        for _ in range(t):
+            frames.append(2 * frames[-1] - frames[-2])
+        return np.stack(frames[2:], axis=1)
     f = first_frames(rollout, 25)
     return float(np.abs(f(observed, 10) - rollout(observed, 10)).max())
 

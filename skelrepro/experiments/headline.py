@@ -152,24 +152,39 @@ def closeness(tables: dict[str, pd.DataFrame | None], method: str = METHOD) -> p
     return pd.DataFrame(rows, columns=["table", "dataset", "actions", "mean |ours - paper|"])
 
 
+def figure2_runs(ctx) -> dict[str, RunConfig]:
+    """Figure 2's two long-term eating runs at the first seed, by label."""
+    pair = {r.variant: r for r in ctx.runs("figure2") if r.seed == ctx.profile.seeds[0]}
+    return {"SkelNet": pair["skelnet"], "w/o branches": pair["no_branches"]}
+
+
+def first_windows(evaluations: dict) -> dict[str, tuple[str, object]]:
+    """dataset -> (action, evaluation) of its first evaluated action: the window the
+    animations show."""
+    out: dict = {}
+    for (run, action), ev in evaluations.items():
+        out.setdefault(run.dataset, (action, ev))
+    return out
+
+
 def ledger_rows(ctx, iteration: int) -> list[dict]:
     """Figure 2's claim, the one this notebook measures on its own: on long-term eating the
     branches lower the error of the complete pose (SkelNet against w/o branches)."""
     if not ctx.has("h36m", "eating"):
         return []
-    pair = {r.variant: r for r in ctx.runs("figure2") if r.seed == ctx.profile.seeds[0]}
+    runs = figure2_runs(ctx)
     sides = {}
     for protocol in ctx.profile.protocols:
-        for variant, run in pair.items():
+        for label, run in runs.items():
             predict = run_predictor(run, ctx.data_id, iteration, ctx.device)
             ev = evaluate(run_eval_data(run, ctx.root, "eating"), "eating", protocol, run.t_out, predict)
-            sides.setdefault(variant, {})[protocol] = side({("h36m", "eating"): ev})
-        zv = evaluate(eval_data("h36m", ctx.root, "eating"), "eating", protocol, pair["skelnet"].t_out,
+            sides.setdefault(label, {})[protocol] = side({("h36m", "eating"): ev})
+        zv = evaluate(eval_data("h36m", ctx.root, "eating"), "eating", protocol, runs["SkelNet"].t_out,
                       zero_velocity)
         sides.setdefault("zero", {})[protocol] = side({("h36m", "eating"): zv})
     budget = f"SkelNet {iteration:,}, seed {ctx.profile.seeds[0]}"
-    better = Method(METHOD, None, budget, sides["skelnet"])
-    worse = Method("w/o branches (ours)", None, budget, sides["no_branches"])
+    better = Method(METHOD, None, budget, sides["SkelNet"])
+    worse = Method("w/o branches (ours)", None, budget, sides["w/o branches"])
     return [compare("branches lower the error (long-term eating, Figure 2)", "Figure 2", "h36m",
                     "MoF25", better, worse, sides["zero"], "02")]
 
