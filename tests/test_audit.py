@@ -70,6 +70,8 @@ def test_run_times_must_cover_every_notebook_and_come_from_the_same_commit(tmp_p
     _notebook(out / "executed" / "01_data.ipynb", "x = 1")
     _notebook(sources / "01_data.ipynb", "x = 1")
     assert "executed/run_times.csv: no time for 01_data" in audit(out, sources, forbidden=[])
+    (out / "executed" / "run_times.csv").write_text("garbage\n1\n")
+    assert "executed/run_times.csv: no notebook and commit columns" in audit(out, sources, forbidden=[])[0]
     (out / "executed" / "run_times.csv").unlink()
     assert "executed/run_times.csv: missing" in audit(out, sources, forbidden=[])[0]
 

@@ -1,6 +1,7 @@
 """Is a results folder one consistent regeneration? The checks a reader would otherwise
 make by hand: one commit, trainer version, data and profile behind every table, published
-from committed sources; no machine's paths; executed notebooks that ran today's sources.
+from committed sources; no machine's paths; executed notebooks that ran today's sources,
+each timed on that commit.
 """
 from __future__ import annotations
 
@@ -68,21 +69,32 @@ def code_cells(path: Path) -> list[str]:
             and "injected-parameters" not in c.get("metadata", {}).get("tags", [])]
 
 
-def notebook_problems(out_dir: Path, sources: Path) -> list[str]:
-    problems = []
+def timing_problems(out_dir: Path) -> list[str]:
+    """The runner's run_times.csv: a time for every executed notebook, on the tables' commit."""
     names = sorted(p.stem for p in (out_dir / "executed").glob("*.ipynb"))
     times = out_dir / "executed" / "run_times.csv"
-    if names and not times.is_file():
-        problems.append("executed/run_times.csv: missing (the runner records each notebook's time there)")
-    elif names:
-        rows = {r["notebook"]: r for r in csv.DictReader(times.open())}
-        if missing := [n for n in names if n not in rows]:
-            problems.append(f"executed/run_times.csv: no time for {', '.join(missing)}")
-        commits = {str(json.loads(p.read_text()).get("commit"))
-                   for p in (out_dir / "tables").glob("*.provenance.json")}
-        if other := sorted({r.get("commit") for r in rows.values()} - commits):
-            problems.append("executed/run_times.csv: times from commits no table was made on: "
-                            + ", ".join(map(str, other)))
+    if not names:
+        return []
+    if not times.is_file():
+        return ["executed/run_times.csv: missing (the runner records each notebook's time there)"]
+    with times.open() as f:
+        reader = csv.DictReader(f)
+        if not {"notebook", "commit"} <= set(reader.fieldnames or ()):
+            return [f"executed/run_times.csv: no notebook and commit columns ({reader.fieldnames})"]
+        rows = {r["notebook"]: r for r in reader}
+    problems = []
+    if missing := [n for n in names if n not in rows]:
+        problems.append(f"executed/run_times.csv: no time for {', '.join(missing)}")
+    commits = {str(json.loads(p.read_text()).get("commit"))
+               for p in (out_dir / "tables").glob("*.provenance.json")}
+    if other := sorted({r.get("commit") for r in rows.values()} - commits):
+        problems.append("executed/run_times.csv: times from commits no table was made on: "
+                        + ", ".join(map(str, other)))
+    return problems
+
+
+def notebook_problems(out_dir: Path, sources: Path) -> list[str]:
+    problems = []
     for executed in sorted((out_dir / "executed").glob("*.ipynb")):
         source = sources / executed.name
         if not source.is_file():
@@ -98,7 +110,7 @@ def audit(out_dir: str | Path, sources: str | Path = REPO / "notebooks",
     out_dir = Path(out_dir)
     forbidden = machine_paths() if forbidden is None else forbidden
     return (provenance_problems(out_dir) + path_problems(out_dir, forbidden)
-            + notebook_problems(out_dir, Path(sources)))
+            + timing_problems(out_dir) + notebook_problems(out_dir, Path(sources)))
 
 
 if __name__ == "__main__":  # python -m skelrepro.reporting.audit [results]
