@@ -89,11 +89,12 @@ def counts(ledger: pd.DataFrame) -> dict[str, int]:
 
 
 def view(ledger: pd.DataFrame) -> pd.DataFrame:
-    """The ledger for reading: rounded, the budgets and zero-velocity margins kept."""
+    """The ledger for reading: signed differences to 3 decimals (the paper's to its 2), the
+    budgets and zero-velocity margins kept."""
     out = ledger.copy()
-    for col in ("paper_difference", "ours_8", "ours_256", "ci_low", "ci_high", "seed_sd",
-                "better_ahead_of_zv", "worse_ahead_of_zv"):
-        out[col] = out[col].round(3)
+    for col in ("paper_difference", "ours_8", "better_ahead_of_zv", "worse_ahead_of_zv"):
+        out[col] = [_num(v, "+.3f" if col != "paper_difference" else "+.2f") for v in out[col]]
+    out["seed_sd"] = [_num(v, ".3f") for v in out["seed_sd"]]
     out["256 windows [95%]"] = [f"{_num(d)} [{_num(lo)}, {_num(hi)}]" for d, lo, hi in
                                zip(out.ours_256, out.ci_low, out.ci_high)]
     keep = ["claim", "kind", "table", "dataset", "better", "worse", "paper_difference", "ours_8",
