@@ -106,6 +106,7 @@ def test_the_committed_readme_shows_the_committed_ledger():
     readme = (REPO / "README.md").read_text()
     ledger = pd.read_csv(path).fillna({"why": ""})
     assert claims.with_glance(readme, ledger) == readme, "README's claims block is stale: regenerate it"
+    assert len(readme.splitlines()) <= 150, "README.md runs past 150 lines with its claims block"
 
 
 def test_a_comparable_claim_holds_inside_the_band_and_fails_outside_it():

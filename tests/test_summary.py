@@ -5,6 +5,7 @@ import numpy as np
 import pandas as pd
 
 from skelrepro.experiments import summary
+from skelrepro.experiments.profiles import get_profile
 
 
 def test_cells_and_layout(tmp_path):
@@ -22,6 +23,10 @@ def test_cells_and_layout(tmp_path):
     pd.DataFrame(rows).to_csv(tmp_path / "tables" / "table1a.csv", index=False)
     found, missing = summary.load(tmp_path)
     assert list(found) == ["Table 1(a)"] and "table1b" in missing and "table1a" not in missing
+    assert "table1a_skeltnet" in missing  # no profile given: every table is expected
+    cpu_missing = summary.load(tmp_path, get_profile("cpu"))[1]
+    assert "table1a_skeltnet" not in cpu_missing and "table1b" in cpu_missing  # cpu: Skel-TNet short-term only
+    assert "table1a_skeltnet" in summary.load(tmp_path, get_profile("paper"))[1]
     c = summary.cells(found)
     assert sorted(c.action) == ["average", "average", "walking"]  # no std, no unpublished cell
     h36m = c[c.dataset == "h36m"].set_index("action")

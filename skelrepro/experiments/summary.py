@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from skelrepro.experiments.plan import LONG
 from skelrepro.reporting import claims
 from skelrepro.reporting.tables import (AGGREGATES, behind_zero_velocity, main_rows, paper_cell,
                                         write_frame)
@@ -32,14 +33,26 @@ CLOSE = 0.05  # "within" threshold of the verdicts, in radians
 GROUPS = {"Table 3": "SkelNet variants (Table 3)", "Table 6": "Skel-TNet ablations (Table 6)"}
 
 
-def load(out_dir: str | Path) -> tuple[dict[str, pd.DataFrame], list[str]]:
-    """paper table -> its rows from every result table that exists; and the missing ones."""
+def not_in_profile(profile) -> dict[str, str]:
+    """The result tables ``profile`` writes none of, and why (so a summary does not call
+    them missing)."""
+    if LONG not in profile.skeltnet_horizons:
+        return {"table1a_skeltnet": "Skel-TNet is trained long-term only by the paper profile"}
+    return {}
+
+
+def load(out_dir: str | Path, profile=None) -> tuple[dict[str, pd.DataFrame], list[str]]:
+    """paper table -> its rows from every result table that exists; and the missing ones
+    (those ``profile``, where given, would have written)."""
     folder = Path(out_dir) / "tables"
     found, missing = {}, []
+    skip = not_in_profile(profile) if profile is not None else {}
     for table, names in SOURCES.items():
         frames = []
         for name in names:
             path = folder / f"{name}.csv"
+            if name in skip:
+                continue
             if path.is_file():
                 df = main_rows(pd.read_csv(path)).assign(source=name)
                 if table in HORIZON and "t_out" in df:
