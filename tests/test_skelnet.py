@@ -348,3 +348,19 @@ def test_a_table_of_several_seeds_keeps_each_seed_and_shows_their_mean_and_sprea
     assert all(p.name.endswith("_seed0.npz") for p in paths)
     export.export_predictions(first, tmp_path / "out", "table1a")  # again: no stale file stays
     assert sorted((tmp_path / "out" / "predictions" / "table1a").glob("*.npz")) == sorted(paths)
+
+
+def test_closeness_averages_the_mean_rows_and_spreads_the_seeds():
+    rows = []
+    for seed, deltas in (("0", (0.10, -0.30)), ("1", (0.20, -0.10)), ("mean", (0.15, -0.20))):
+        for action, d in zip(("walking", "eating"), deltas):
+            rows.append(dict(dataset="h36m", protocol="srnn8", method=names.METHOD, action=action,
+                             delta=d, seed=seed))
+    rows.append(dict(dataset="h36m", protocol="srnn8", method=names.METHOD, action="average",
+                     delta=9.0, seed="mean"))  # an average row is not an action
+    rows.append(dict(dataset="h36m", protocol="win256", method=names.METHOD, action="walking",
+                     delta=9.0, seed="mean"))  # nor is another protocol
+    got = headline.closeness({"table1a": pd.DataFrame(rows)}).iloc[0]
+    assert got["actions"] == 2 and got["mean |ours - paper|"] == pytest.approx(0.175)
+    assert got["seeds"] == 2 and (got["seed min"], got["seed max"]) == (0.15, 0.2)
+    assert got["seed sd"] == pytest.approx(0.05 / np.sqrt(2), abs=1e-3)

@@ -138,18 +138,26 @@ def part_curves(runs: dict[str, RunConfig], root: str | Path, action: str, itera
 
 def closeness(tables: dict[str, pd.DataFrame | None], method: str = METHOD) -> pd.DataFrame:
     """Per table and dataset (srnn8): mean |ours - paper| over the actions with a published
-    number, and how many actions that is."""
+    number, and how many actions that is; for a multi-seed table, the same mean per seed
+    and its spread (sample std, min, max over the seeds)."""
     rows = []
     for name, df in tables.items():
         if df is None:
             continue
-        df = main_rows(df)
         sel = df[(df["protocol"] == "srnn8") & (df["method"] == method)
                  & ~df["action"].isin(["average", "std"]) & df["delta"].notna()]
-        for dataset, g in sel.groupby("dataset", sort=False):
+        per_seed = sel[sel["seed"].astype(str).str.fullmatch(r"\d+")] if "seed" in sel else sel.iloc[:0]
+        for dataset, g in main_rows(sel).groupby("dataset", sort=False):
+            seeds = per_seed[per_seed["dataset"] == dataset].groupby("seed")["delta"].apply(
+                lambda d: d.abs().mean())
             rows.append({"table": name, "dataset": dataset, "actions": g["action"].nunique(),
-                         "mean |ours - paper|": round(float(g["delta"].abs().mean()), 3)})
-    return pd.DataFrame(rows, columns=["table", "dataset", "actions", "mean |ours - paper|"])
+                         "mean |ours - paper|": round(float(g["delta"].abs().mean()), 3),
+                         "seeds": len(seeds),
+                         "seed sd": round(float(seeds.std()), 3) if len(seeds) > 1 else np.nan,
+                         "seed min": round(float(seeds.min()), 3) if len(seeds) else np.nan,
+                         "seed max": round(float(seeds.max()), 3) if len(seeds) else np.nan})
+    return pd.DataFrame(rows, columns=["table", "dataset", "actions", "mean |ours - paper|",
+                                       "seeds", "seed sd", "seed min", "seed max"])
 
 
 def figure2_runs(ctx) -> dict[str, RunConfig]:
