@@ -157,3 +157,14 @@ def test_bar_chart_legends_sit_beside_the_bars():
     weights = pd.DataFrame([dict(dataset="h36m", action=a, t_out=10, w_s=0.85, w_t=0.1)
                             for a in ("walking", "eating", "smoking")])
     _assert_legends_off_the_axes(plots.plot_merge_weights(weights, "Merging network"))
+
+
+def test_zero_velocity_is_drawn_as_the_grey_reference_in_the_part_and_horizon_figures():
+    fig = plots.plot_part_curves(_part_curves(("SkelNet", "w/o branches", "zero-velocity")))
+    lines = {l.get_label(): l for l in fig.axes[0].get_lines()}
+    assert lines["zero-velocity"].get_color() == "0.5" and lines["zero-velocity"].get_linestyle() == ":"
+    assert lines["SkelNet"].get_color() != "0.5" != lines["w/o branches"].get_color()
+    curves = pd.DataFrame([dict(dataset="h36m", method=m, ms=ms, error=e)
+                           for m in ("SkelNet (ours)", "zero-velocity") for ms, e in ((40, 0.2), (80, 0.3))])
+    fig = plots.plot_horizon(curves)
+    assert {l.get_label(): l.get_color() for l in fig.axes[0].get_lines()}["zero-velocity"] == "0.5"

@@ -125,7 +125,8 @@ def column_cut_table(paths: list[Path], columns: int = OFFICIAL_CMU_COLUMNS) -> 
 
 def part_curves(runs: dict[str, RunConfig], root: str | Path, action: str, iteration: int,
                 device: str = "cpu") -> dict[str, dict[str, np.ndarray]]:
-    """Figure 2: per-part error curves on srnn8, one entry per labelled run."""
+    """Figure 2: per-part error curves on srnn8, one entry per labelled run, and
+    zero-velocity's (the level a model that has learnt nothing reaches)."""
     did = data_id(root)
     out = {}
     for label, run in runs.items():
@@ -133,6 +134,9 @@ def part_curves(runs: dict[str, RunConfig], root: str | Path, action: str, itera
         predict = run_predictor(run, did, iteration, device)
         ev = evaluate(data, action, "srnn8", run.t_out, predict)
         out[label] = ev.part_curves(get_partition(run.dataset, "five"))
+    first = next(iter(runs.values()))
+    zv = evaluate(eval_data(first.dataset, root, action), action, "srnn8", first.t_out, zero_velocity)
+    out["zero-velocity"] = zv.part_curves(get_partition(first.dataset, "five"))
     return out
 
 

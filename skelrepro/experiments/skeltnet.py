@@ -131,12 +131,13 @@ def table6(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
 
 
 def horizon_curves(evals: dict, labels: tuple[str, ...], t_out: int = SHORT) -> pd.DataFrame:
-    """Mean error per predicted frame over every action of each dataset, per component."""
+    """Mean error per predicted frame over every action of each dataset, per component
+    (``ZV``: zero-velocity, the level a component must get under)."""
     rows = []
     for (label, dataset, action, t), ev in evals.items():
         if label in labels and t == t_out:
             for frame, e in enumerate(ev.curve()):
-                rows.append(dict(method=OURS[label], dataset=dataset, action=action,
+                rows.append(dict(method=OURS.get(label, label), dataset=dataset, action=action,
                                  ms=(frame + 1) * 40, error=e))
     df = pd.DataFrame(rows)
     return df.groupby(["dataset", "method", "ms"], sort=False)["error"].mean().reset_index()

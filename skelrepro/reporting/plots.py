@@ -36,6 +36,17 @@ def row_styles(labels) -> dict[str, dict]:
     return out
 
 
+REFERENCE_STYLE = {"color": "0.5", "linestyle": ":", "marker": None}  # zero-velocity, drawn as a level
+
+
+def line_styles(labels) -> dict[str, dict]:
+    """``row_styles``, with zero-velocity in the references' grey: a curve a model must get
+    under, not a competitor."""
+    styles = row_styles(label for label in labels if not label.startswith("zero-velocity"))
+    return {label: REFERENCE_STYLE if label.startswith("zero-velocity") else styles[label]
+            for label in dict.fromkeys(labels)}
+
+
 def _metric_label(df: pd.DataFrame, metric: str | None = None) -> str:
     """The metric a table's values are (its ``metric`` column, or ``metric`` given), for an
     axis label; "MoF" where neither says which."""
@@ -158,7 +169,7 @@ def plot_part_curves(curves: dict[str, dict[str, np.ndarray]], title: str = "") 
     # the panels: matplotlib's "outside upper" legend would share the title's row) off the curves
     fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 2.8 * rows + 0.6), squeeze=False,
                              layout="constrained")
-    styles = row_styles(methods)
+    styles = line_styles(methods)
     for ax, part in zip(axes.flat, parts):
         for m in methods:
             c = curves[m][part]
@@ -348,7 +359,7 @@ def plot_part_grid(curves: dict[str, dict[str, dict[str, np.ndarray]]], title: s
     parts = list(curves[actions[0]][methods[0]])
     fig, axes = plt.subplots(len(actions), len(parts), figsize=(2.6 * len(parts), 1.9 * len(actions) + 0.6),
                              squeeze=False, sharex=True, layout="constrained")
-    styles = row_styles(methods)
+    styles = line_styles(methods)
     for row, action in zip(axes, actions):
         for ax, part in zip(row, parts):
             for m in methods:
@@ -473,7 +484,7 @@ def plot_horizon(curves: pd.DataFrame, title: str = "") -> plt.Figure:
     """Error against the predicted frame's time, one line per method, one panel per dataset."""
     datasets = list(dict.fromkeys(curves["dataset"]))
     fig, axes = plt.subplots(1, len(datasets), figsize=(5 * len(datasets), 3.4), squeeze=False)
-    styles = row_styles(curves["method"])
+    styles = line_styles(curves["method"])
     for ax, dataset in zip(axes[0], datasets):
         for method, grp in curves[curves.dataset == dataset].groupby("method", sort=False):
             ax.plot(grp["ms"], grp["error"], ms=3, lw=1, label=method, **styles[method])
