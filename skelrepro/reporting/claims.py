@@ -89,11 +89,11 @@ def counts(ledger: pd.DataFrame) -> dict[str, int]:
 
 
 def view(ledger: pd.DataFrame) -> pd.DataFrame:
-    """The ledger for reading: signed differences to 3 decimals (the paper's to its 2), the
-    budgets and zero-velocity margins kept."""
+    """The ledger for reading: signed differences to 3 decimals (the paper's too: an average
+    of its 2-decimal numbers has a third), the budgets and zero-velocity margins kept."""
     out = ledger.copy()
     for col in ("paper_difference", "ours_8", "better_ahead_of_zv", "worse_ahead_of_zv"):
-        out[col] = [_num(v, "+.3f" if col != "paper_difference" else "+.2f") for v in out[col]]
+        out[col] = [_num(v) for v in out[col]]
     out["seed_sd"] = [_num(v, ".3f") for v in out["seed_sd"]]
     out["256 windows [95%]"] = [f"{_num(d)} [{_num(lo)}, {_num(hi)}]" for d, lo, hi in
                                zip(out.ours_256, out.ci_low, out.ci_high)]
