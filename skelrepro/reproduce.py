@@ -57,6 +57,7 @@ def run(profile: str, data_dir: str | None, out_dir: str | None,
     executed = ctx.out_dir / "executed"
     executed.mkdir(parents=True, exist_ok=True)
     times = read_times(executed / "run_times.csv")
+    at = commit()  # what the notebooks run: taken before, as a commit may land meanwhile
     paths = in_order()
     if notebooks:
         paths = [p for p in paths if p.stem in notebooks or p.stem[:2] in notebooks]
@@ -75,7 +76,7 @@ def run(profile: str, data_dir: str | None, out_dir: str | None,
             )
         seconds = time.time() - start
         print(f"[{profile}] {nb.name} done in {seconds:.1f} s", flush=True)
-        times = record_time(times, executed / "run_times.csv", nb.stem, seconds, profile)
+        times = record_time(times, executed / "run_times.csv", nb.stem, seconds, profile, at)
         done.append(executed / nb.name)
     ledger = ctx.out_dir / "tables" / "claims.csv"
     if ctx.out_dir.resolve() == (REPO / "results").resolve() and ledger.is_file():
@@ -101,9 +102,11 @@ def read_times(path: Path) -> pd.DataFrame:
     return times
 
 
-def record_time(times: pd.DataFrame, path: Path, notebook: str, seconds: float, profile: str) -> pd.DataFrame:
-    """Replace the notebook's row with this execution's; a run of some notebooks keeps the rest."""
-    row = pd.DataFrame([[notebook, f"{seconds:.1f}", profile, commit(), machine(),
+def record_time(times: pd.DataFrame, path: Path, notebook: str, seconds: float, profile: str,
+                at: str) -> pd.DataFrame:
+    """Replace the notebook's row with this execution's (``at``: the commit it ran); a run of
+    some notebooks keeps the rest."""
+    row = pd.DataFrame([[notebook, f"{seconds:.1f}", profile, at, machine(),
                          time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())]], columns=TIME_COLUMNS)
     times = pd.concat([times[times["notebook"] != notebook], row]).sort_values("notebook")
     tmp = path.with_name(path.name + ".tmp")

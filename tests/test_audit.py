@@ -70,6 +70,13 @@ def test_run_times_must_cover_every_notebook_and_come_from_the_same_commit(tmp_p
     _notebook(out / "executed" / "01_data.ipynb", "x = 1")
     _notebook(sources / "01_data.ipynb", "x = 1")
     assert "executed/run_times.csv: no time for 01_data" in audit(out, sources, forbidden=[])
+    good = (out / "tables" / "table3.provenance.json").read_text()
+    (out / "tables" / "table3.provenance.json").write_text("[1, 2]")  # not an object: reported, no crash
+    (out / "executed" / "run_times.csv").write_bytes(b"\xff\xfe\x00garbage")
+    found = audit(out, sources, forbidden=[])
+    assert "table3.provenance.json: not a JSON object" in found
+    assert any(p.startswith("executed/run_times.csv: unreadable") for p in found)
+    (out / "tables" / "table3.provenance.json").write_text(good)
     (out / "executed" / "run_times.csv").write_text("garbage\n1\n")
     assert "executed/run_times.csv: no notebook and commit columns" in audit(out, sources, forbidden=[])[0]
     (out / "executed" / "run_times.csv").unlink()

@@ -1,4 +1,8 @@
-"""The reader's pages hold no number that no committed table holds, and no dead link."""
+"""The reader's pages hold no number that no committed table holds, and no dead link.
+
+A number is looked up among every value of the tables its page cites, rounded to 0-3
+decimals: a three-decimal number is a sharp check, a two-decimal one a loose one (most
+such values occur somewhere in a large table)."""
 import csv
 import re
 from pathlib import Path
@@ -9,9 +13,10 @@ from skelrepro.reporting.provenance import REPO
 
 RESULT_PAGES = [REPO / "README.md", *sorted((REPO / "docs" / "findings").glob("*.md"))]
 ALL_PAGES = [REPO / "README.md", *sorted((REPO / "docs").rglob("*.md"))]
-NUMBER = re.compile(r"(?<![\w.])[−-]?\d+\.\d{2,}(?![\w.])")
+NUMBER = re.compile(r"(?<![\w.])[−-]?\d+\.\d{2,}(?!\w|\.\d)")  # a sentence may end after it
 # configuration values the pages name (not results): the L2 weight of the CMU study's row
 CONFIGURATION = {"0.0001"}
+FENCED = re.compile(r"^```.*?^```", flags=re.M | re.S)  # a code block's "# ..." is no heading
 
 
 def _numbers(path: Path) -> set[str]:
@@ -53,15 +58,20 @@ def test_every_number_on_a_results_page_is_in_a_table_it_cites(page):
 def test_every_relative_link_resolves(page):
     dead = []
     for target in re.findall(r"\]\(([^)\s]+)\)", page.read_text()):
-        if re.match(r"[a-z]+:", target) or target.startswith("#"):
+        if re.match(r"[a-z]+:", target):
             continue
         path, _, anchor = target.partition("#")
-        resolved = (page.parent / path).resolve()
+        resolved = (page.parent / path).resolve() if path else page
         if not resolved.exists():
             dead.append(target)
         elif anchor and resolved.suffix == ".md":
             headings = {re.sub(r"[^\w\- ]", "", h.strip().lower()).replace(" ", "-")
-                        for h in re.findall(r"^#+ (.+)$", resolved.read_text(), flags=re.M)}
+                        for h in re.findall(r"^#+ (.+)$", FENCED.sub("", resolved.read_text()), flags=re.M)}
             if anchor not in headings:
                 dead.append(target)
     assert not dead, f"{page.relative_to(REPO)}: dead links {dead}"
+
+
+def test_the_readme_stays_short():
+    """About 150 lines with the claims block (test_claims keeps the block in step)."""
+    assert len((REPO / "README.md").read_text().splitlines()) <= 150

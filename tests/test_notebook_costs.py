@@ -49,6 +49,7 @@ def test_the_stated_smoke_times_are_the_committed_measurement():
     regeneration (the runner's run_times.csv, committed under results/plans/)."""
     times = pd.read_csv(REPO / "results" / "plans" / "smoke_run_times.csv").set_index("notebook")
     assert set(times["profile"]) == {"smoke"} and set(times.index) == {p.stem for p in in_order()}
+    assert times["commit"].nunique() == 1, "the smoke times come from more than one regeneration"
     guide = (REPO / "docs" / "teaching.md").read_text()
     for path in in_order():
         m = re.search(r"\*Running it:\* about (\d+) s on the synthetic data", "".join(_cells(path)[0]["source"]))

@@ -58,11 +58,12 @@ def test_real_profiles_need_a_data_folder(tmp_path, capsys):
 
 def test_run_times_keep_one_row_per_notebook_and_refuse_a_damaged_file(tmp_path):
     path = tmp_path / "run_times.csv"
-    times = record_time(read_times(path), path, "02_skelnet", 12.34, "cpu")
-    times = record_time(times, path, "01_data", 5.0, "cpu")
-    times = record_time(read_times(path), path, "02_skelnet", 20.0, "cpu")  # re-run: replaced
+    times = record_time(read_times(path), path, "02_skelnet", 12.34, "cpu", "abc")
+    times = record_time(times, path, "01_data", 5.0, "cpu", "abc")
+    times = record_time(read_times(path), path, "02_skelnet", 20.0, "cpu", "def")  # re-run: replaced
     assert list(times["notebook"]) == ["01_data", "02_skelnet"]
     assert pd.read_csv(path)["seconds"].tolist() == [5.0, 20.0]
+    assert pd.read_csv(path)["commit"].tolist() == ["abc", "def"]
     assert not list(tmp_path.glob("*.tmp"))
     path.write_text("not,a,timing\nfile\n")
     with pytest.raises(DataError, match=r"run_times.csv: columns .*expected"):

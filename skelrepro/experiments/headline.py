@@ -136,7 +136,7 @@ def part_curves(runs: dict[str, RunConfig], root: str | Path, action: str, itera
         out[label] = ev.part_curves(get_partition(run.dataset, "five"))
     first = next(iter(runs.values()))
     zv = evaluate(eval_data(first.dataset, root, action), action, "srnn8", first.t_out, zero_velocity)
-    out["zero-velocity"] = zv.part_curves(get_partition(first.dataset, "five"))
+    out[ZERO_VELOCITY] = zv.part_curves(get_partition(first.dataset, "five"))
     return out
 
 

@@ -42,8 +42,8 @@ def not_in_profile(profile) -> dict[str, str]:
 
 
 def load(out_dir: str | Path, profile=None) -> tuple[dict[str, pd.DataFrame], list[str]]:
-    """paper table -> its rows from every result table that exists; and the missing ones
-    (those ``profile``, where given, would have written)."""
+    """paper table -> its rows from every result table that exists (with ``profile`` given,
+    only those it writes); and the missing ones."""
     folder = Path(out_dir) / "tables"
     found, missing = {}, []
     skip = not_in_profile(profile) if profile is not None else {}

@@ -33,6 +33,9 @@ def provenance_problems(out_dir: Path) -> list[str]:
         except (OSError, ValueError) as exc:
             problems.append(f"{path.name}: unreadable ({exc})")
             continue
+        if not isinstance(prov, dict):
+            problems.append(f"{path.name}: not a JSON object")
+            continue
         if prov.get("dirty", True) is not False or str(prov.get("commit", "")).endswith("+dirty"):
             problems.append(f"{path.name}: not known to be made from committed sources "
                             f"(dirty: {prov.get('dirty', 'not recorded')})")
@@ -77,16 +80,23 @@ def timing_problems(out_dir: Path) -> list[str]:
         return []
     if not times.is_file():
         return ["executed/run_times.csv: missing (the runner records each notebook's time there)"]
-    with times.open() as f:
-        reader = csv.DictReader(f)
-        if not {"notebook", "commit"} <= set(reader.fieldnames or ()):
-            return [f"executed/run_times.csv: no notebook and commit columns ({reader.fieldnames})"]
-        rows = {r["notebook"]: r for r in reader}
+    try:
+        with times.open(newline="") as f:
+            reader = csv.DictReader(f)
+            if not {"notebook", "commit"} <= set(reader.fieldnames or ()):
+                return [f"executed/run_times.csv: no notebook and commit columns ({reader.fieldnames})"]
+            rows = {r["notebook"]: r for r in reader}
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        return [f"executed/run_times.csv: unreadable ({exc})"]
     problems = []
     if missing := [n for n in names if n not in rows]:
         problems.append(f"executed/run_times.csv: no time for {', '.join(missing)}")
-    commits = {str(json.loads(p.read_text()).get("commit"))
-               for p in (out_dir / "tables").glob("*.provenance.json")}
+    commits = set()
+    for path in (out_dir / "tables").glob("*.provenance.json"):
+        try:
+            commits.add(str(json.loads(path.read_text()).get("commit")))
+        except (OSError, ValueError, AttributeError):
+            continue  # provenance_problems reports it
     if other := sorted({r.get("commit") for r in rows.values()} - commits):
         problems.append("executed/run_times.csv: times from commits no table was made on: "
                         + ", ".join(map(str, other)))

@@ -54,7 +54,7 @@ def _num(v: float, fmt: str = "+.3f") -> str:
 def sentence(r) -> str:
     """One row in words."""
     paper = ("the paper draws it without a number for both sides" if pd.isna(r.paper_difference) else
-             f"the paper has {r.worse} {_num(r.paper_difference, '+.2f')} behind {r.better} ({r.paper_over})")
+             f"the paper has {r.worse} {_num(r.paper_difference)} behind {r.better} ({r.paper_over})")
     if pd.isna(r.ours_256):
         ours = "we did not measure it"
     else:
