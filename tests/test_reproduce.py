@@ -26,7 +26,7 @@ def test_runner_writes_tables_with_provenance(tmp_path, synthetic_root):
     assert prov["commit"] and prov["wall_s"] >= 0
     assert prov["data_path"] == "synthetic"
     assert prov["trainer_code_version"] == CODE_VERSION
-    times = pd.read_csv(out / "executed/run_times.csv")
+    times = pd.read_csv(out / "executed/run_times.csv", dtype={"commit": str})  # a hash can be all digits
     assert list(times["notebook"]) == ["01_data"] and times["seconds"].iloc[0] > 0
     assert times["commit"].iloc[0] == prov["commit"] and times["profile"].iloc[0] == "smoke"
 
