@@ -23,7 +23,8 @@ from skelrepro.experiments.evaldata import (cmu_per_action_actions, eval_data, e
                                             zero_velocity_rows)
 from skelrepro.experiments.headline import column_cut_table
 from skelrepro.experiments.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION,
-                                        CMU_GAP_REFERENCE, COMBINED, COMBINED_PER_ACTION, LONG,
+                                        CMU_GAP_REFERENCE, COMBINED, COMBINED_CHANGES,
+                                        COMBINED_PER_ACTION, COMBINED_PER_ACTION_CHANGE, LONG,
                                         cmu_gap_runs)
 from skelrepro.experiments.studies import paired_difference
 from skelrepro.models.nearest import grid_means
@@ -163,6 +164,29 @@ def verdicts(ctx: Context) -> pd.DataFrame:
         rows.append({"configuration": label, "iteration": budget, "val. gain": d["difference"],
                      "ci low": d["ci_low"], "ci high": d["ci_high"], "verdict": verdict})
     return pd.DataFrame(rows)
+
+
+def second_round_text(verdicts: pd.DataFrame) -> str:
+    """Whether this run's first round still supports every change the second round combines
+    (plan.COMBINED_CHANGES, fixed before these runs trained), in one sentence per change."""
+    by = verdicts.set_index("configuration")
+    parts, lost = [], []
+    for change in (*COMBINED_CHANGES, COMBINED_PER_ACTION_CHANGE):
+        if change not in by.index:
+            parts.append(f"{change}: not measured in this run")
+            lost.append(change)
+            continue
+        r = by.loc[change]
+        parts.append(f"{change}: {r['verdict']} "
+                     f"({r['val. gain']:+.3f} [{r['ci low']:+.3f}, {r['ci high']:+.3f}])")
+        if r["verdict"] != "helps":
+            lost.append(change)
+    tail = ("Every one still helps on this run's validation windows, so the second round combines "
+            "what this first round supports." if not lost else
+            f"Not every one helps here ({', '.join(lost)}), so the second round combines a change "
+            "this first round does not support: read its rows as a fixed configuration, not as "
+            "the best of this run.")
+    return "The second round's changes, on this run's first round: " + "; ".join(parts) + ". " + tail
 
 
 def test_diagnostic(ctx: Context, curve: pd.DataFrame, protocols: tuple[str, ...]) -> pd.DataFrame:

@@ -127,6 +127,25 @@ def split_curve(run: RunConfig, root: str | Path, avail: dict[str, list[str]],
     return pd.DataFrame(rows)
 
 
+def budget_reading(curve: pd.DataFrame, budget: int) -> dict:
+    """What a split curve (one model and zero-velocity) says of a reduced ``budget``, on its
+    held-out windows: the error at the budget, the lowest error on the curve and where, the
+    last snapshot's, and zero-velocity's level. ``left`` is what training on could still gain."""
+    held = curve[curve.split == VALIDATION]
+    level = held.loc[held.iteration.isna(), "value"]
+    model = held.dropna(subset=["iteration"])
+    labels = set(model.label)
+    if len(labels) != 1:
+        raise ValueError(f"a budget is read off one model's curve, not {sorted(labels)}")
+    errors = model.set_index(model.iteration.astype(int))["value"].sort_index()
+    at = float(errors.get(budget, np.nan))
+    return {"model": labels.pop(), "metric": model.metric.iloc[0], "budget": budget,
+            "at budget": at, "lowest": float(errors.min()), "lowest at": int(errors.idxmin()),
+            "last at": int(errors.index[-1]), "at last": float(errors.iloc[-1]),
+            "left": at - float(errors.min()),
+            "zero-velocity": float(level.iloc[0]) if len(level) else np.nan}
+
+
 def evaluate_runs(runs: list[RunConfig], root: str | Path, avail: dict[str, list[str]],
                   iteration: int, protocol: str, device: str = "cpu") -> dict:
     """(run, action) -> Evaluation on ``protocol`` at each run's own horizon."""

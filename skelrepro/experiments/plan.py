@@ -60,9 +60,11 @@ CMU_GAP = {
 # ... and one model per action instead of the pooled one, with either statistics
 CMU_GAP_PER_ACTION = {"per action": "per_action", "per action, pooled statistics": "pooled"}
 CMU_GAP_REFERENCE = "headline regime"
-# Second round: every change the first round's validation verdicts supported at the cpu
-# budget (no act./dropout after the shared layer, L2 0.0001, lr 0.02, and one model per
-# action with pooled statistics), all at once, pooled and per action
+# Second round, fixed in advance from an earlier training run's first-round validation
+# verdicts at the cpu budget: these first-round changes all at once, pooled and per action
+# with pooled statistics (cmu_gap.second_round_text checks them against the current verdicts)
+COMBINED_CHANGES = ("no act./dropout after the shared layer", "L2 weight 0.0001", "learning rate 0.02")
+COMBINED_PER_ACTION_CHANGE = "per action, pooled statistics"
 CMU_GAP_COMBINED = {"variant": "no_final_act", "train": TrainConfig(l2=0.0001, lr=0.02)}
 COMBINED, COMBINED_PER_ACTION = ("supported changes together",
                                  "supported changes together, per action, pooled statistics")
