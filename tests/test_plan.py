@@ -196,6 +196,8 @@ def test_every_family_curve_holds_out_validation(name):
         curve = profile.curves[run.family]
         assert run.holdout and (job.iterations, job.snapshots) == (curve.iterations, curve.snapshots)
     assert not jobs(("rrnn_curve",), {"cmu": ["running"]}, profile)  # walking is not evaluable
+    for family, curve in profile.curves.items():  # each curve is read at its family's budget
+        assert profile.budget(family) in (*curve.snapshots, curve.iterations), (name, family)
 
 
 # The cpu plan on our copy of the data (manifest-3345be40c2967b32): every job's runs, budget

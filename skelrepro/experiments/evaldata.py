@@ -139,10 +139,11 @@ def budget_reading(curve: pd.DataFrame, budget: int) -> dict:
         raise ValueError(f"a budget is read off one model's curve, not {sorted(labels)}")
     errors = model.set_index(model.iteration.astype(int))["value"].sort_index()
     at = float(errors.get(budget, np.nan))
-    return {"model": labels.pop(), "metric": model.metric.iloc[0], "budget": budget,
-            "at budget": at, "lowest": float(errors.min()), "lowest at": int(errors.idxmin()),
-            "last at": int(errors.index[-1]), "at last": float(errors.iloc[-1]),
-            "left": at - float(errors.min()),
+    metric = model["metric"].iloc[0] if "metric" in model else None
+    lowest = float(errors.min())
+    return {"model": labels.pop(), "metric": metric, "budget": budget, "at budget": at,
+            "lowest": lowest, "lowest at": int(errors.idxmin()),
+            "last at": int(errors.index[-1]), "at last": float(errors.iloc[-1]), "left": at - lowest,
             "zero-velocity": float(level.iloc[0]) if len(level) else np.nan}
 
 

@@ -108,7 +108,7 @@ PROFILES = {
                      HEADLINE_SEEDS, ("srnn8", "win256"),
                      study_iterations=20, study_snapshots=(10,), second_reading_iterations=10,
                      budget_check=(40,), gap_iterations=20, gap_snapshots=(10,),
-                     curves={"crnn": Curve(10, (5,)), "rrnn": Curve(2), "css": Curve(2)},
+                     curves={"crnn": Curve(10, (5,)), "rrnn": Curve(3), "css": Curve(2)},
                      skeltnet_horizons=(10,), rrnn_horizons=(10,),
                      # CSS on 256 windows of every synthetic action: ~1.5 min of CI
                      baseline_protocols=("srnn8",), nearest_grid=((1, 5), (1, 10)),
