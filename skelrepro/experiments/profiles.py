@@ -76,12 +76,13 @@ class Profile:
 # still falls is one of its questions; the cpu profile at 10k, snapshots of the same runs.
 GAP_SNAPSHOTS = (1_000, 2_000, 5_000, 10_000, 15_000, 20_000, 25_000)
 CPU_GAP_ITERATIONS = 10_000
-# The reduced budgets of the other families are read off one validation curve each (the
-# run's first training file held out, plan.CURVE_RUNS), committed with the notebook that
-# draws it: the C-RNN's in results/tables/crnn_curve.csv (notebook 04: flat from 2k to 4k,
-# and the next gain costs 2.5-5x the compute), RRNN's and CSS's in baseline_curves.csv
-# (notebook 08: both stop falling at 1k). Skel-TNet's SkelNets are the headline runs, read
-# at the headline budget, so Table 5's SkelNet row is Table 1(b)'s.
+# The reduced budgets of the other families are compute budgets, each checked against one
+# validation curve (the run's first training file held out, plan.CURVE_RUNS): notebook 04
+# draws the C-RNN's (results/tables/crnn_curve.csv), notebook 08 RRNN's and CSS's
+# (baseline_curves.csv), and each prints what its budget leaves (evaldata.budget_reading:
+# the error at the budget, the lowest on the curve and what training on could still gain).
+# Skel-TNet's SkelNets are the headline runs, read at the headline budget, so Table 5's
+# SkelNet row is Table 1(b)'s.
 CRNN_CURVE = Curve(get_family("crnn").official_iterations,
                    (250, 500, 1_000, 2_000, 3_000, 4_000, 5_000, 7_500, 10_000, 12_500))
 CPU_CURVES = {"crnn": CRNN_CURVE,
