@@ -11,7 +11,7 @@ from skelrepro.experiments import cmu_gap
 from skelrepro.experiments.evaldata import available, cmu_per_action_actions
 from skelrepro.experiments.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION,
                                         CMU_GAP_REFERENCE, COMBINED, COMBINED_CHANGES,
-                                        COMBINED_PER_ACTION, COMBINED_PER_ACTION_CHANGE,
+                                        COMBINED_PER_ACTION, COMBINED_PER_ACTION_STATS,
                                         NOISE_LEVELS, TABLES, baseline_noise_runs, baseline_runs,
                                         cmu_gap_runs, jobs, noise_std, reading_iterations,
                                         skeltnet_runs)
@@ -77,12 +77,8 @@ def test_cmu_gap_runs_hold_validation_out_and_change_one_thing_each():
     (together,) = gap[COMBINED]
     assert together == dataclasses.replace(reference, **CMU_GAP_COMBINED)
     assert together.variant == "no_final_act" and together.train.lr == 0.02 and together.train.l2 == 0.0001
-    # ... and exactly the first-round changes it names (the sentence under the verdicts checks those)
-    named = [CMU_GAP[c] for c in COMBINED_CHANGES]
-    train = {k: v for f in named if "train" in f for k, v in f["train"].changes().items()}
-    assert together == dataclasses.replace(reference, **{k: v for f in named for k, v in f.items() if k != "train"},
-                                           train=dataclasses.replace(reference.train, **train))
-    assert CMU_GAP_PER_ACTION[COMBINED_PER_ACTION_CHANGE] == "pooled"
+    # ... the first-round changes it names (the verdicts' check reads those labels)
+    assert set(COMBINED_CHANGES) <= set(CMU_GAP) and CMU_GAP_PER_ACTION[COMBINED_PER_ACTION_STATS] == "pooled"
     assert [(r.action, r.stats, r.variant, r.train) for r in gap[COMBINED_PER_ACTION]] == [
         ("running", "pooled", together.variant, together.train)]
     assert cmu_gap_runs({"h36m": ["walking"]}, get_profile("smoke"), ()) == {}
@@ -91,16 +87,21 @@ def test_cmu_gap_runs_hold_validation_out_and_change_one_thing_each():
 
 
 def test_the_second_round_is_checked_against_this_runs_first_round():
-    def verdicts(lost=()):
+    def verdicts(lost=(), drop=()):
         return pd.DataFrame([{"configuration": c, "val. gain": -0.01 if c in lost else 0.1,
                               "ci low": -0.02 if c in lost else 0.05, "ci high": 0.0 if c in lost else 0.15,
                               "verdict": "no difference the validation windows can show" if c in lost else "helps"}
-                             for c in (*CMU_GAP, *CMU_GAP_PER_ACTION) if c != CMU_GAP_REFERENCE])
+                             for c in (*CMU_GAP, *CMU_GAP_PER_ACTION) if c != CMU_GAP_REFERENCE and c not in drop])
     text = cmu_gap.second_round_text(verdicts())
-    assert "Every one still helps" in text and all(c in text for c in COMBINED_CHANGES)
+    assert text.endswith("Every measured one still helps.")
+    assert all(f"*{c}*: helps" in text for c in (*COMBINED_CHANGES, COMBINED_PER_ACTION_STATS))
     text = cmu_gap.second_round_text(verdicts(lost=("L2 weight 0.0001",)))
-    assert "Not every one helps here (L2 weight 0.0001)" in text and "does not support" in text
-    assert "L2 weight 0.0001: no difference the validation windows can show (-0.010 [-0.020, +0.000])" in text
+    assert "*L2 weight 0.0001*: no difference the validation windows can show (-0.010 [-0.020, +0.000])" in text
+    assert "1 of the 4 no longer helps, so read the second round's rows as a fixed configuration" in text
+    text = cmu_gap.second_round_text(verdicts(lost=COMBINED_CHANGES[:2], drop=(COMBINED_PER_ACTION_STATS,)))
+    assert f"Not measured here: *{COMBINED_PER_ACTION_STATS}*." in text and "2 of the 4 no longer help," in text
+    text = cmu_gap.second_round_text(verdicts(drop=(COMBINED_PER_ACTION_STATS,)))
+    assert text.endswith("Every measured one still helps; the others cannot be checked here.")
 
 
 def test_the_cmu_gap_chooses_on_validation_only():

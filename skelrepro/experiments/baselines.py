@@ -25,8 +25,8 @@ from skelrepro.eval.metrics import LONG_METRICS, SHORT_METRICS, TABLE2_METRICS, 
 from skelrepro.eval.protocol import SOURCE_LEN
 from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
-from skelrepro.experiments.evaldata import (budget_reading, eval_data, evaluate_runs, run_eval_data,
-                                            run_predictor, split_curve)
+from skelrepro.experiments.evaldata import (eval_data, evaluate_runs, run_eval_data, run_predictor,
+                                            split_curve)
 from skelrepro.experiments.plan import (BASELINES, CURVE_RUNS, LONG, NOISE_LEVELS, SHORT,
                                         TABLE2_ACTIONS, baseline_noise_runs, baseline_runs,
                                         noise_std, table_runs)
@@ -145,21 +145,15 @@ def nearest(ctx: Context) -> tuple[pd.DataFrame, pd.DataFrame]:
 
 
 def curves(ctx: Context) -> pd.DataFrame:
-    """Each family's budget curve: its curve run (plan.CURVE_RUNS) on its training windows
+    """Each family's split curve: its curve run (plan.CURVE_RUNS) on its training windows
     and held-out files at every snapshot, zero-velocity as the level."""
     frames = []
     for family, (label, t_out, metric) in CURVES.items():
         curve = ctx.profile.curves[family]
         frames.append(split_curve(CURVE_RUNS[family], ctx.root, ctx.avail,
                                   [*curve.snapshots, curve.iterations], label, t_out, metric,
-                                  ctx.device).assign(family=family, metric=metric))
+                                  ctx.device))
     return pd.concat(frames, ignore_index=True)
-
-
-def curve_budgets(ctx: Context, curves: pd.DataFrame) -> pd.DataFrame:
-    """Each family's curve read at the profile's budget for it (evaldata.budget_reading)."""
-    return pd.DataFrame([budget_reading(curve, ctx.profile.budget(family))
-                         for family, curve in curves.groupby("family", sort=False)])
 
 
 def export(ctx: Context, evals: dict, t_out: int) -> list:

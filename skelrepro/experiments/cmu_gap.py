@@ -24,7 +24,7 @@ from skelrepro.experiments.evaldata import (cmu_per_action_actions, eval_data, e
 from skelrepro.experiments.headline import column_cut_table
 from skelrepro.experiments.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION,
                                         CMU_GAP_REFERENCE, COMBINED, COMBINED_CHANGES,
-                                        COMBINED_PER_ACTION, COMBINED_PER_ACTION_CHANGE, LONG,
+                                        COMBINED_PER_ACTION, COMBINED_PER_ACTION_STATS, LONG,
                                         cmu_gap_runs)
 from skelrepro.experiments.studies import paired_difference
 from skelrepro.models.nearest import grid_means
@@ -167,26 +167,24 @@ def verdicts(ctx: Context) -> pd.DataFrame:
 
 
 def second_round_text(verdicts: pd.DataFrame) -> str:
-    """Whether this run's first round still supports every change the second round combines
-    (plan.COMBINED_CHANGES, fixed before these runs trained), in one sentence per change."""
-    by = verdicts.set_index("configuration")
-    parts, lost = [], []
-    for change in (*COMBINED_CHANGES, COMBINED_PER_ACTION_CHANGE):
-        if change not in by.index:
-            parts.append(f"{change}: not measured in this run")
-            lost.append(change)
-            continue
-        r = by.loc[change]
-        parts.append(f"{change}: {r['verdict']} "
-                     f"({r['val. gain']:+.3f} [{r['ci low']:+.3f}, {r['ci high']:+.3f}])")
-        if r["verdict"] != "helps":
-            lost.append(change)
-    tail = ("Every one still helps on this run's validation windows, so the second round combines "
-            "what this first round supports." if not lost else
-            f"Not every one helps here ({', '.join(lost)}), so the second round combines a change "
-            "this first round does not support: read its rows as a fixed configuration, not as "
-            "the best of this run.")
-    return "The second round's changes, on this run's first round: " + "; ".join(parts) + ". " + tail
+    """Whether this run's first round still supports each change the second round combines
+    (plan.COMBINED_CHANGES, fixed before these runs trained): each change's verdict, then
+    what follows for the second round's rows."""
+    by = verdicts.drop_duplicates("configuration").set_index("configuration")
+    changes = (*COMBINED_CHANGES, COMBINED_PER_ACTION_STATS)
+    unmeasured = [c for c in changes if c not in by.index]
+    lost = [c for c in changes if c in by.index and by.loc[c, "verdict"] != "helps"]
+    parts = [f"*{c}*: {by.loc[c, 'verdict']} ({by.loc[c, 'val. gain']:+.3f} "
+             f"[{by.loc[c, 'ci low']:+.3f}, {by.loc[c, 'ci high']:+.3f}])" for c in changes if c in by.index]
+    text = "The second round's changes on this run's first round: " + "; ".join(parts) + "."
+    if unmeasured:
+        text += f" Not measured here: {'; '.join(f'*{c}*' for c in unmeasured)}."
+    if lost:
+        return text + (f" {len(lost)} of the {len(changes)} no longer help"
+                       f"{'s' if len(lost) == 1 else ''}, so read the second round's rows as a fixed "
+                       "configuration, not as what this first round supports.")
+    return text + (" Every measured one still helps." if not unmeasured else
+                   " Every measured one still helps; the others cannot be checked here.")
 
 
 def test_diagnostic(ctx: Context, curve: pd.DataFrame, protocols: tuple[str, ...]) -> pd.DataFrame:

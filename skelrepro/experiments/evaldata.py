@@ -110,7 +110,8 @@ def split_curve(run: RunConfig, root: str | Path, avail: dict[str, list[str]],
     """A run trained with validation held out, scored on its training windows and on the
     held-out files at every snapshot it has among ``iterations`` (``metric`` averaged over
     the actions it is evaluated on), with zero-velocity as the level (a row without
-    iterations): the curve a reduced budget is read off, in plots.plot_split_curves' layout."""
+    iterations): the curve a reduced budget is checked against (budget_table), in
+    plots.plot_split_curves' layout."""
     did, rows = data_id(root), []
     actions = run_actions(run, avail)
     data = {a: run_eval_data(run, root, a) for a in actions}
@@ -120,31 +121,44 @@ def split_curve(run: RunConfig, root: str | Path, avail: dict[str, list[str]],
                 predict = run_predictor(run, did, it, device)
                 value = np.mean([evaluate(data[a], a, split, t_out, predict).summary()[metric] for a in actions])
                 rows.append(dict(label=label, split=split, iteration=it, action="average", metric=metric,
-                                 value=value))
+                                 value=value, family=run.family))
         value = np.mean([evaluate(data[a], a, split, t_out, zero_velocity).summary()[metric] for a in actions])
         rows.append(dict(label=ZERO_VELOCITY, split=split, iteration=None, action="average", metric=metric,
-                         value=value))
+                         value=value, family=run.family))
     return pd.DataFrame(rows)
 
 
 def budget_reading(curve: pd.DataFrame, budget: int) -> dict:
-    """What a split curve (one model and zero-velocity) says of a reduced ``budget``, on its
-    held-out windows: the error at the budget, the lowest error on the curve and where, the
-    last snapshot's, and zero-velocity's level. ``left`` is what training on could still gain."""
-    held = curve[curve.split == VALIDATION]
+    """What one model's split curve says of a reduced ``budget``, on its held-out windows:
+    the error at the budget; ``left``, how much lower the curve still goes after it (what
+    training on would gain); the whole curve's lowest and where (before the budget: stopping
+    earlier would have done better); the last snapshot's error; zero-velocity's level."""
+    held = curve[(curve.split == VALIDATION) & (curve.action == "average")]
     level = held.loc[held.iteration.isna(), "value"]
     model = held.dropna(subset=["iteration"])
     labels = set(model.label)
     if len(labels) != 1:
-        raise ValueError(f"a budget is read off one model's curve, not {sorted(labels)}")
+        raise ValueError(f"a budget is checked against one model's curve, not {sorted(labels) or 'none'}")
+    label = labels.pop()
     errors = model.set_index(model.iteration.astype(int))["value"].sort_index()
-    at = float(errors.get(budget, np.nan))
+    if not errors.index.is_unique:
+        raise ValueError(f"{label}: its curve has two rows at one snapshot")
+    if budget not in errors.index:
+        raise ValueError(f"{label}: its curve has no snapshot at the budget {budget:,} "
+                         f"(it has {', '.join(f'{i:,}' for i in errors.index)}): train its curve job first")
+    at = float(errors[budget])
     metric = model["metric"].iloc[0] if "metric" in model else None
-    lowest = float(errors.min())
-    return {"model": labels.pop(), "metric": metric, "budget": budget, "at budget": at,
-            "lowest": lowest, "lowest at": int(errors.idxmin()),
-            "last at": int(errors.index[-1]), "at last": float(errors.iloc[-1]), "left": at - lowest,
+    return {"model": label, "metric": metric, "budget": budget, "at budget": at,
+            "left": at - float(errors[errors.index >= budget].min()),
+            "lowest": float(errors.min()), "lowest at": int(errors.idxmin()),
+            "last at": int(errors.index[-1]), "at last": float(errors.iloc[-1]),
             "zero-velocity": float(level.iloc[0]) if len(level) else np.nan}
+
+
+def budget_table(curves: pd.DataFrame, profile) -> pd.DataFrame:
+    """Each family's split curve (split_curve) read at the profile's budget for it."""
+    return pd.DataFrame([budget_reading(curve, profile.budget(family))
+                         for family, curve in curves.groupby("family", sort=False)])
 
 
 def evaluate_runs(runs: list[RunConfig], root: str | Path, avail: dict[str, list[str]],

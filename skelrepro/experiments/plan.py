@@ -61,16 +61,26 @@ CMU_GAP = {
 CMU_GAP_PER_ACTION = {"per action": "per_action", "per action, pooled statistics": "pooled"}
 CMU_GAP_REFERENCE = "headline regime"
 # Second round, fixed in advance from an earlier training run's first-round validation
-# verdicts at the cpu budget: these first-round changes all at once, pooled and per action
-# with pooled statistics (cmu_gap.second_round_text checks them against the current verdicts)
+# verdicts at the cpu budget: these first-round changes all at once, in one pooled model and
+# per action with the statistics of COMBINED_PER_ACTION_STATS (cmu_gap.second_round_text
+# checks each against the current verdicts)
 COMBINED_CHANGES = ("no act./dropout after the shared layer", "L2 weight 0.0001", "learning rate 0.02")
-COMBINED_PER_ACTION_CHANGE = "per action, pooled statistics"
-CMU_GAP_COMBINED = {"variant": "no_final_act", "train": TrainConfig(l2=0.0001, lr=0.02)}
-COMBINED, COMBINED_PER_ACTION = ("supported changes together",
-                                 "supported changes together, per action, pooled statistics")
+COMBINED_PER_ACTION_STATS = "per action, pooled statistics"
 
 
-# The runs whose validation curves set each family's reduced budget (Profile.curves), with
+def _together(changes: tuple[str, ...]) -> dict:
+    """One RunConfig change that makes every CMU_GAP change of ``changes`` at once."""
+    fields = {k: v for c in changes for k, v in CMU_GAP[c].items() if k != "train"}
+    train = {k: v for c in changes for k, v in CMU_GAP[c].get("train", TrainConfig()).changes().items()}
+    return {**fields, "train": TrainConfig(**train)}
+
+
+CMU_GAP_COMBINED = _together(COMBINED_CHANGES)
+COMBINED, COMBINED_PER_ACTION = ("second-round changes together",
+                                 f"second-round changes together, {COMBINED_PER_ACTION_STATS}")
+
+
+# The runs whose validation curves check each family's reduced budget (Profile.curves), with
 # the first training file of each action held out: the C-RNN with the converging loss and
 # RRNN, short-term on walking (the first H3.6M action of the paper's tables); CSS as it is
 # reported, one model on every H3.6M action
@@ -202,8 +212,8 @@ def cmu_gap_runs(avail: dict[str, list[str]], profile: Profile,
         out[label] = [RunConfig("cmu", a, LONG, stats=stats, seed=seed, holdout=True)
                       for a in per_action]
     out[COMBINED] = [headline_run("cmu", POOLED, LONG, seed, holdout=True, **CMU_GAP_COMBINED)]
-    out[COMBINED_PER_ACTION] = [RunConfig("cmu", a, LONG, stats="pooled", seed=seed, holdout=True,
-                                          **CMU_GAP_COMBINED) for a in per_action]
+    out[COMBINED_PER_ACTION] = [RunConfig("cmu", a, LONG, stats=CMU_GAP_PER_ACTION[COMBINED_PER_ACTION_STATS],
+                                          seed=seed, holdout=True, **CMU_GAP_COMBINED) for a in per_action]
     return out
 
 

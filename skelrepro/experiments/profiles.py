@@ -16,7 +16,7 @@ from skelrepro.models.registry import get_family
 @dataclass(frozen=True)
 class Curve:
     """One run trained with its first training file held out and scored on it at
-    ``snapshots`` and at ``iterations``: the curve a family's reduced budget is read off."""
+    ``snapshots`` and at ``iterations``: the curve a family's reduced budget is checked against."""
     iterations: int
     snapshots: tuple[int, ...] = ()
 
@@ -41,7 +41,7 @@ class Profile:
     # training-window and validation curves are read at
     gap_iterations: int = 0
     gap_snapshots: tuple[int, ...] = ()
-    # the convergence curves the reduced budgets are chosen from, per family (plan.CURVE_RUNS:
+    # the convergence curves the reduced budgets are checked against, per family (plan.CURVE_RUNS:
     # the C-RNN of notebook 04, RRNN and CSS of notebook 08)
     curves: dict[str, Curve] = field(default_factory=dict)
     # notebook 04 (Skel-TNet): its horizons (its SkelNets, plain and spatial, are read at

@@ -19,8 +19,7 @@ from skelrepro.eval.compare import side
 from skelrepro.eval.evaluation import evaluate
 from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
-from skelrepro.experiments.evaldata import (budget_reading, run_actions, run_eval_data,
-                                            run_predictor, split_curve)
+from skelrepro.experiments.evaldata import run_actions, run_eval_data, run_predictor, split_curve
 from skelrepro.experiments.plan import CRNN_CURVE_RUN, SHORT, skeltnet_runs
 from skelrepro.experiments.rows import LAST_MODEL, horizon_table, iterations_note, method_rows
 from skelrepro.experiments.rows import table2 as rows_table2
@@ -172,15 +171,10 @@ def loss_terms(ctx: Context) -> pd.DataFrame:
 
 
 def crnn_curve(ctx: Context) -> pd.DataFrame:
-    """The C-RNN whose curve sets the reduced budget (experiments.split_curve), MoF10."""
+    """The C-RNN's split curve (evaldata.split_curve), MoF10: its reduced budget's check."""
     curve = ctx.profile.curves["crnn"]
     return split_curve(CRNN_CURVE_RUN, ctx.root, ctx.avail, [*curve.snapshots, curve.iterations],
                        "C-RNN (walking)", SHORT, "MoF10", ctx.device)
-
-
-def crnn_budget(ctx: Context, curve: pd.DataFrame) -> pd.DataFrame:
-    """The C-RNN curve read at the profile's C-RNN budget (evaldata.budget_reading)."""
-    return pd.DataFrame([budget_reading(curve, ctx.profile.budget("crnn"))])
 
 
 def claim(evals: dict[str, dict], dataset: str = "h36m", n_boot: int = 2000) -> pd.DataFrame:
