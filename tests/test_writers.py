@@ -1,4 +1,5 @@
-"""Each table and figure has exactly one notebook that writes it."""
+"""Each table and figure has exactly one notebook that writes it, and each notebook ends
+with its claims."""
 import json
 import re
 from collections import defaultdict
@@ -29,9 +30,14 @@ def test_no_two_notebooks_write_the_same_output():
     assert not shared, shared
 
 
-def test_every_notebook_but_the_first_publishes_its_claims():
-    for path in NOTEBOOKS[1:]:
+def test_every_notebook_ends_with_its_claims():
+    """Its last cell publishes and shows its rows; notebook 06, which gathers them, opens
+    with the ledger instead."""
+    assert [p.stem[:2] for p in NOTEBOOKS] == [f"0{i}" for i in range(1, 10)]
+    for path in NOTEBOOKS:
+        code = ["".join(c["source"]) for c in json.loads(path.read_text())["cells"] if c["cell_type"] == "code"]
         if path.stem.endswith("_summary"):
-            assert "write_ledger" in path.read_text(), path.name
+            assert any("write_ledger" in c for c in code[:3]) and "claims_06" not in _written(path), path.name
         else:
             assert f"claims_{path.stem[:2]}" in _written(path), path.name
+            assert "claims.publish(ctx" in code[-1] and "claims.closing(rows" in code[-1], path.name
