@@ -104,12 +104,14 @@ PAPER_ITERATIONS = get_family("skelnet").official_iterations
 # beside its window bootstrap; the studies train the first (Profile.study_seeds).
 HEADLINE_SEEDS = (0, 1, 2)
 
+SMOKE_BUDGETS = {"skelnet": 60, "crnn": 10, "merging": 5, "rrnn": 3, "css": 2}
+
 PROFILES = {
-    "smoke": Profile("smoke", True, {"skelnet": 60, "crnn": 10, "merging": 5, "rrnn": 3, "css": 2},
-                     HEADLINE_SEEDS, ("srnn8", "win256"),
+    "smoke": Profile("smoke", True, SMOKE_BUDGETS, HEADLINE_SEEDS, ("srnn8", "win256"),
                      study_iterations=20, study_snapshots=(10,), second_reading_iterations=10,
                      budget_check=(40,), gap_iterations=20, gap_snapshots=(10,),
-                     curves={"crnn": Curve(10, (5,)), "rrnn": Curve(3), "css": Curve(2)},
+                     curves={"crnn": Curve(SMOKE_BUDGETS["crnn"], (5,)), "rrnn": Curve(SMOKE_BUDGETS["rrnn"]),
+                             "css": Curve(SMOKE_BUDGETS["css"])},
                      skeltnet_horizons=(10,), rrnn_horizons=(10,),
                      # CSS on 256 windows of every synthetic action: ~1.5 min of CI
                      baseline_protocols=("srnn8",), nearest_grid=((1, 5), (1, 10)),
