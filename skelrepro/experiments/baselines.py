@@ -30,7 +30,8 @@ from skelrepro.experiments.evaldata import (eval_data, evaluate_runs, run_eval_d
 from skelrepro.experiments.plan import (BASELINES, CURVE_RUNS, LONG, NOISE_LEVELS, SHORT,
                                         TABLE2_ACTIONS, baseline_noise_runs, baseline_runs,
                                         noise_std, table_runs)
-from skelrepro.experiments.rows import LAST_MODEL, horizon_table, iterations_note, method_rows
+from skelrepro.experiments.rows import (LAST_MODEL, horizon_table, iterations_note, method_rows,
+                                        study_seed_note)
 from skelrepro.experiments.rows import table2 as rows_table2
 from skelrepro.experiments.skeltnet import budget_note as skeltnet_budget_note
 from skelrepro.experiments.skeltnet import skeltnet_evaluations
@@ -79,7 +80,7 @@ def budget_note(ctx: Context, method: str) -> str:
     regime = ("one model per action" if method == "RRNN" else
               "one model on every action, pooled stats, 25 frames (short-term: its first 10)")
     return (f"{regime}; {iterations_note(ctx.profile, BASELINES[method][0])}, "
-            f"{ctx.profile.name} profile; {LAST_MODEL}")
+            f"{ctx.profile.name} profile; {LAST_MODEL}; {study_seed_note(ctx.profile)}")
 
 
 def protocols(ctx: Context) -> tuple[str, ...]:

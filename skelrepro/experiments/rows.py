@@ -16,6 +16,13 @@ from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregat
 LAST_MODEL = "last model (no test-set selection)"
 
 
+def study_seed_note(profile: Profile) -> str:
+    """"seed 0": the one seed every table but the headline ones trains (Profile.study_seeds),
+    said in each row's note, since a table's provenance speaks for the whole profile."""
+    (seed,) = profile.study_seeds
+    return f"seed {seed}"
+
+
 def iterations_note(profile: Profile, family: str) -> str:
     """"2,000 iterations (official 15,000)": the budget read, beside the official code's."""
     return (f"{profile.budget(family):,} iterations "

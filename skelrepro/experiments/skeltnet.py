@@ -21,7 +21,8 @@ from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
 from skelrepro.experiments.evaldata import run_actions, run_eval_data, run_predictor, split_curve
 from skelrepro.experiments.plan import CRNN_CURVE_RUN, SHORT, skeltnet_runs
-from skelrepro.experiments.rows import LAST_MODEL, horizon_table, iterations_note, method_rows
+from skelrepro.experiments.rows import (LAST_MODEL, horizon_table, iterations_note, method_rows,
+                                        study_seed_note)
 from skelrepro.experiments.rows import table2 as rows_table2
 from skelrepro.experiments.studies import paired_difference
 from skelrepro.models.zero_velocity import zero_velocity
@@ -50,7 +51,7 @@ def budget_note(ctx: Context) -> str:
     p = ctx.profile
     return (f"one model per action (CMU: one on all actions, pooled stats); C-RNN "
             f"{iterations_note(p, 'crnn')}, Merging {p.budget('merging'):,}, "
-            f"SkelNet {p.budget('skelnet'):,}; {p.name} profile; {LAST_MODEL}")
+            f"SkelNet {p.budget('skelnet'):,}; {p.name} profile; {LAST_MODEL}; {study_seed_note(p)}")
 
 
 def _average(a, b):

@@ -23,6 +23,7 @@ from skelrepro.experiments.evaldata import eval_data, evaluate_runs
 from skelrepro.experiments.headline import regime_note
 from skelrepro.experiments.plan import (BUDGET_CHECK, LONG, NOISE_LEVELS, NOISE_READINGS, TABLE3,
                                         TABLE3_EXTRA, noise_std, reading_iterations, study_runs)
+from skelrepro.experiments.rows import study_seed_note
 from skelrepro.models.skelnet import FAMILY as SKELNET
 from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.reporting.paper import PAPER, T4_PARAMETERS
@@ -34,7 +35,8 @@ METRIC = "MoF25"
 def budget_note(ctx: Context, iteration: int) -> str:
     headline = ctx.profile.iterations
     extra = "" if iteration == headline else f"; the headline tables use {headline:,}"
-    return f"{iteration:,} iterations ({ctx.profile.name} profile{extra}), last model"
+    return (f"{iteration:,} iterations ({ctx.profile.name} profile{extra}), last model; "
+            f"{study_seed_note(ctx.profile)}")
 
 
 # ------------------------------------------------------------------ Table 3

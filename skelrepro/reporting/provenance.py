@@ -1,4 +1,4 @@
-"""Where a table came from: commit, trainer version, profile, data identity, seeds, wall
+"""Where a table came from: commit, trainer version, profile (and its seeds), data identity, wall
 time, machine."""
 from __future__ import annotations
 
@@ -75,7 +75,8 @@ def provenance(profile: str, data_root: str | Path, seeds, started: float, **ext
         "profile": profile,
         "data": ("synthetic " if is_synthetic(root) else "") + data_id(root),
         "data_path": "synthetic" if is_synthetic(root) else display_path(root),
-        "seeds": list(seeds),
+        # the profile's seeds, not the table's: each row's note says which seeds it reads
+        "profile_seeds": list(seeds),
         "wall_s": round(time.time() - started, 1),
         "machine": machine(),
         "torch": torch.__version__,

@@ -191,7 +191,7 @@ def write_table(df: pd.DataFrame, name: str, out_dir: str | Path, provenance: di
     _atomic_text(csv_path, df.to_csv(index=False, float_format="%.6f"))
     md = to_markdown(df, title or name) + (f"\n{footer.strip()}\n" if footer else "")
     md += "\nProvenance: " + ", ".join(f"{k}={v}" for k, v in provenance.items()
-                                       if k in ("commit", "profile", "data", "seeds", "wall_s")) + "\n"
+                                       if k in ("commit", "profile", "data", "wall_s")) + "\n"
     _atomic_text(folder / f"{name}.md", md)
     _atomic_text(folder / f"{name}.provenance.json", json.dumps(provenance, indent=2, default=str))
     return csv_path
@@ -245,7 +245,7 @@ def write_frame(df: pd.DataFrame, name: str, out_dir: str | Path, provenance: di
     if markdown is not None:
         lines = [markdown.rstrip("\n")]
     lines += ["", "Provenance: " + ", ".join(f"{k}={v}" for k, v in provenance.items()
-                                            if k in ("commit", "profile", "data", "seeds", "wall_s"))]
+                                            if k in ("commit", "profile", "data", "wall_s"))]
     _atomic_text(folder / f"{name}.md", "\n".join(lines) + "\n")
     _atomic_text(folder / f"{name}.provenance.json", json.dumps(provenance, indent=2, default=str))
     return csv_path
