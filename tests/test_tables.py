@@ -54,11 +54,27 @@ def test_a_method_behind_zero_velocity_is_labelled_in_the_table():
             rows += summary_rows("h36m", "srnn8", method, a, {"MoF25": v}, 25, 8)
     df = attach_paper(with_aggregates(rows), "table1a", {})
     md = to_markdown(df, "t")
-    assert "**SkelNet (ours) is not ahead of zero-velocity** (MoF25 average 1.000 against 1.000)" in md
+    assert "**SkelNet (ours) is not ahead of zero-velocity** (MoF25 average 1.000 against 1.000 on the same actions)" in md
     assert "RRNN (ours) is not ahead" not in md
     view = wide(df, "h36m")
     assert view.loc["ahead of zero-velocity?", ("SkelNet (ours)", "MoF25")] == "NO"
     assert view.loc["ahead of zero-velocity?", ("RRNN (ours)", "MoF25")] == ""
+
+
+def test_a_method_on_fewer_actions_is_held_against_zero_velocity_on_those_actions():
+    # CMU's per-action models skip an action: over their two actions they are ahead of
+    # zero-velocity (1.0 against 1.1), though above its three-action average (0.9)
+    rows = []
+    for method, values in (("SkelNet per-action (ours)", (1.0, 1.0, None)),
+                           ("zero-velocity", (1.1, 1.1, 0.5))):
+        for a, v in zip(("walking", "running", "washwindow"), values):
+            if v is not None:
+                rows += summary_rows("cmu", "srnn8", method, a, {"MoF25": v}, 25, 8)
+    df = attach_paper(with_aggregates(rows), "table1a", {})
+    assert "not ahead" not in to_markdown(df, "t")
+    rows += summary_rows("cmu", "srnn8", "SkelNet per-action (ours)", "washwindow", {"MoF25": 2.0}, 25, 8)
+    df = attach_paper(with_aggregates([r for r in rows if r["action"] not in ("average", "std")]), "table1a", {})
+    assert "**SkelNet per-action (ours) is not ahead of zero-velocity**" in to_markdown(df, "t")
 
 
 def test_each_reading_is_held_against_its_own_zero_velocity():
@@ -71,5 +87,5 @@ def test_each_reading_is_held_against_its_own_zero_velocity():
         for a in ("walking", "eating"):
             rows += summary_rows("h36m", "srnn8", method, a, {"noise 0.1": v}, 25, 8)
     md = to_markdown(attach_paper(with_aggregates(rows), "table4", {}), "t")
-    assert "**SkelNet (ours) is not ahead of zero-velocity** (noise 0.1 average 1.300 against 1.250)" in md
+    assert "**SkelNet (ours) is not ahead of zero-velocity** (noise 0.1 average 1.300 against 1.250 on the same actions)" in md
     assert "variance) is not ahead" not in md

@@ -120,17 +120,25 @@ def paper_cell(value: float, published: float, our_actions: float, aggregate: bo
 
 
 def behind_zero_velocity(grp: pd.DataFrame) -> dict[tuple[str, str], tuple[float, float]]:
-    """(method, metric) -> (its average, zero-velocity's) for every method of one (dataset,
-    protocol, horizon) whose average over actions is not below zero-velocity's: a model that
-    has not learned enough at its budget for its row to be read as a reproduction."""
+    """(method, metric) -> (its average, zero-velocity's over the same actions) for every
+    method of one (dataset, protocol, horizon) whose average over actions is not below
+    zero-velocity's: a model that has not learned enough at its budget for its row to be
+    read as a reproduction. A method that covers fewer actions (CMU's per-action models) is
+    held against zero-velocity on its own actions only."""
+    values = {(r.method, r.metric, r.action): r.value for r in grp.itertuples()
+              if r.action not in AGGREGATES and pd.notna(r.value)}
     avg = grp[grp["action"] == "average"]
-    zero = {(r.method, r.metric): r.value for r in avg.itertuples() if str(r.method).startswith(ZV)}
+    references = {r.method for r in avg.itertuples() if str(r.method).startswith(ZV)}
     out = {}
     for r in avg.itertuples():
         if str(r.method).startswith(ZV) or pd.isna(r.value):
             continue
-        z = zero.get((reference_of(r.method, {m for m, _ in zero}), r.metric))
-        if z is not None and r.value >= z:
+        ref = reference_of(r.method, references)
+        zero = [values.get((ref, r.metric, a)) for (m, k, a) in values if (m, k) == (r.method, r.metric)]
+        if ref is None or not zero or None in zero:
+            continue
+        z = float(np.mean(zero))
+        if r.value >= z:
             out[(r.method, r.metric)] = (r.value, z)
     return out
 
@@ -168,7 +176,7 @@ def to_markdown(df: pd.DataFrame, title: str) -> str:
                               if r.note and not r.note.startswith("over "))
         for (method, metric), (v, z) in behind_zero_velocity(grp).items():
             notes[f"**{method} is not ahead of zero-velocity** ({metric} average {v:.3f} against "
-                  f"{z:.3f}): at this budget it has not learned enough to be read as a reproduction."] = None
+                  f"{z:.3f} on the same actions): at this budget it has not learned enough to be read as a reproduction."] = None
         if dataset == "cmu":
             notes[CMU_HORIZON_NOTE] = None
         out += [""] + [f"- {n}" for n in notes] + ([""] if notes else [])
