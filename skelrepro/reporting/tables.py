@@ -176,7 +176,8 @@ def to_markdown(df: pd.DataFrame, title: str) -> str:
                               if r.note and not r.note.startswith("over "))
         for (method, metric), (v, z) in behind_zero_velocity(grp).items():
             notes[f"**{method} is not ahead of zero-velocity** ({metric} average {v:.3f} against "
-                  f"{z:.3f} on the same actions): at this budget it has not learned enough to be read as a reproduction."] = None
+                  f"{z:.3f} on the same actions): at this budget it has not learned enough to be "
+                  "read as a reproduction."] = None
         if dataset == "cmu":
             notes[CMU_HORIZON_NOTE] = None
         out += [""] + [f"- {n}" for n in notes] + ([""] if notes else [])
