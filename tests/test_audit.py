@@ -89,3 +89,18 @@ def test_the_committed_results_are_one_clean_regeneration():
         pytest.skip("results/ predates the cpu regeneration that writes claims.csv (issue 18); "
                     "`python -m skelrepro.reporting.audit results` lists what it will replace")
     assert audit(REPO / "results") == []
+
+
+def test_a_missing_or_empty_folder_is_no_clean_regeneration(tmp_path):
+    assert audit(tmp_path / "nowhere") == [f"{tmp_path / 'nowhere'}: no such folder"]
+    (tmp_path / "results" / "tables").mkdir(parents=True)
+    assert "no tables/*.provenance.json" in audit(tmp_path / "results")[0]
+
+
+def test_the_command_fails_on_a_folder_it_cannot_check_and_has_help(tmp_path, capsys):
+    from skelrepro.reporting.audit import main
+    assert main([str(tmp_path / "nowhere")]) == 1
+    assert "no such folder" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    assert "results folder" in capsys.readouterr().out

@@ -116,15 +116,27 @@ def notebook_problems(out_dir: Path, sources: Path) -> list[str]:
 
 def audit(out_dir: str | Path, sources: str | Path = REPO / "notebooks",
           forbidden: list[str] | None = None) -> list[str]:
-    """Every inconsistency found in ``out_dir`` (empty: one clean regeneration)."""
+    """Every inconsistency found in ``out_dir`` (empty: one clean regeneration). A folder
+    with no table in it is a problem too: an empty check must not read as a clean one."""
     out_dir = Path(out_dir)
+    if not out_dir.is_dir():
+        return [f"{out_dir}: no such folder"]
+    if not any((out_dir / "tables").glob("*.provenance.json")):
+        return [f"{out_dir}: no tables/*.provenance.json in it, so no regeneration to check"]
     forbidden = machine_paths() if forbidden is None else forbidden
     return (provenance_problems(out_dir) + path_problems(out_dir, forbidden)
             + timing_problems(out_dir) + notebook_problems(out_dir, Path(sources)))
 
 
-if __name__ == "__main__":  # python -m skelrepro.reporting.audit [results]
-    import sys
-    found = audit(sys.argv[1] if len(sys.argv) > 1 else REPO / "results")
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+    parser = argparse.ArgumentParser(prog="python -m skelrepro.reporting.audit", description=__doc__)
+    parser.add_argument("folder", nargs="?", default=str(REPO / "results"),
+                        help="a results folder (default: the checkout's results/)")
+    found = audit(parser.parse_args(argv).folder)
     print("\n".join(found) or "consistent")
-    sys.exit(1 if found else 0)
+    return 1 if found else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
