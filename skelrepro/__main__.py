@@ -1,4 +1,4 @@
-"""Command line: ``python -m skelrepro {data check|data synth|train [--plan]} ...``."""
+"""Command line: ``python -m skelrepro {data check|data synth|train [--plan|--hours H]} ...``."""
 from __future__ import annotations
 
 import argparse
@@ -12,13 +12,19 @@ from skelrepro.data.manifest import data_id
 from skelrepro.data.synthetic import write_synthetic
 from skelrepro.experiments.context import context
 from skelrepro.experiments.cost import cost_table, load_speeds
+from skelrepro.experiments.fill import fill
 from skelrepro.experiments.plan import JOBS, TABLES
+from skelrepro.experiments.records import store_for
+from skelrepro.reporting.provenance import display_path
 from skelrepro.training.executors import executor
 
 
 def print_plan(ctx, tables: list[str], fmt: str) -> None:
     speeds = load_speeds()
-    table = cost_table(ctx.jobs_for(*tables), ctx.data_id, speeds)
+    store = store_for(ctx)
+    keys = set(store.keys())
+    held = {r for job in ctx.jobs_for(*tables) for r in job.runs if r.key(ctx.data_id) in keys}
+    table = cost_table(ctx.jobs_for(*tables), ctx.data_id, speeds, held=held)
     if fmt == "csv":
         print(table.to_csv(index=False), end="")
     elif fmt == "json":
@@ -26,8 +32,9 @@ def print_plan(ctx, tables: list[str], fmt: str) -> None:
                           "speeds": {"machine": speeds.machine, "measured": speeds.measured},
                           "tables": table.to_dict(orient="records")}, indent=2))
     else:
-        print(f"{ctx.profile.name} profile on {ctx.data_label} ({ctx.data_id}); core-hours at the "
-              f"speeds measured on {speeds.label()} (one thread per run):")
+        print(f"{ctx.profile.name} profile on {ctx.data_label} ({ctx.data_id}); records in "
+              f"{display_path(store.folder)}; core-hours to make the missing ones at the speeds "
+              f"measured on {speeds.label()} (one thread per run):")
         print(table.to_string(index=False))
 
 
@@ -49,9 +56,14 @@ def main(argv: list[str] | None = None) -> int:
     train.add_argument("--data", required=True)
     train.add_argument("--jobs", type=int, default=2, help="local processes (one thread each)")
     train.add_argument("--device", default="cpu")
+    train.add_argument("--out", help="the results folder whose store/ holds the records "
+                                     "(default: results/ for real data, build/smoke for synthetic)")
     train.add_argument("--plan", action="store_true",
                        help="train nothing: print per table the runs, the iterations still to "
                             "train and the estimated core-hours")
+    train.add_argument("--hours", type=float,
+                       help="fill the results store: train and evaluate the missing records "
+                            "in priority order, stopping before this many hours")
     train.add_argument("--format", choices=("text", "csv", "json"), default="text",
                        help="with --plan: how to print it")
     train.add_argument("--executor", choices=("local", "dask"), default="local",
@@ -68,10 +80,16 @@ def main(argv: list[str] | None = None) -> int:
             print(write_synthetic(args.path, seed=args.seed))
             return 0
         if args.command == "train":
-            ctx = context(args.profile, str(Path(args.data).resolve()), device=args.device,
-                          jobs=args.jobs)
+            ctx = context(args.profile, str(Path(args.data).resolve()), out_dir=args.out,
+                          device=args.device, jobs=args.jobs)
             if args.plan:
                 print_plan(ctx, args.tables, args.format)
+                return 0
+            if args.hours is not None:
+                if args.hours <= 0:
+                    raise ValueError(f"--hours {args.hours:g}: give a positive number of hours")
+                fill(ctx, args.hours, tuple(args.tables), progress=True,
+                     executor=executor(args.executor, args.jobs, args.scheduler))
                 return 0
             ctx.train(*args.tables, progress=True,
                       executor=executor(args.executor, args.jobs, args.scheduler))

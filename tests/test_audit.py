@@ -7,7 +7,7 @@ import pytest
 from skelrepro.reporting.audit import audit
 from skelrepro.reporting.provenance import REPO
 
-PROV = {"commit": "abc", "dirty": False, "trainer_code_version": 2, "data": "manifest-1",
+PROV = {"commit": "abc", "dirty": False, "code_versions": {"skelnet": 2}, "data": "manifest-1",
         "profile": "cpu", "data_path": "../shared/data"}
 
 
@@ -41,9 +41,9 @@ def test_one_clean_regeneration_passes(tmp_path):
 
 
 def test_provenance_that_disagrees_or_is_dirty_or_incomplete_fails(tmp_path):
-    out, sources = _folder(tmp_path, table3={"trainer_code_version": 1, "dirty": True})
+    out, sources = _folder(tmp_path, table3={"code_versions": {"skelnet": 1}, "dirty": True})
     found = audit(out, sources, forbidden=[])
-    assert any("disagrees on trainer_code_version" in p for p in found)
+    assert any("disagrees on code_versions" in p for p in found)
     assert any(p.startswith("table3.provenance.json: not known to be made from committed") for p in found)
     out, sources = _folder(tmp_path / "b", table1a={"profile": None})
     assert any("table1a.provenance.json: records no profile" in p for p in audit(out, sources, forbidden=[]))

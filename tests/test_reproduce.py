@@ -9,7 +9,7 @@ from skelrepro.data.io import DataError
 from skelrepro.experiments.context import context
 from skelrepro.reporting.provenance import REPO
 from skelrepro.reproduce import main, read_times, record_time, run
-from skelrepro.training.runs import CODE_VERSION
+from skelrepro.models.registry import FAMILIES
 
 
 @pytest.mark.slow
@@ -25,7 +25,7 @@ def test_runner_writes_tables_with_provenance(tmp_path, synthetic_root):
     assert prov["profile"] == "smoke" and prov["data"].startswith("synthetic manifest-")
     assert prov["commit"] and prov["wall_s"] >= 0
     assert prov["data_path"] == "synthetic"
-    assert prov["trainer_code_version"] == CODE_VERSION
+    assert prov["code_versions"] == {n: f.code_version for n, f in FAMILIES.items()}
     times = pd.read_csv(out / "executed/run_times.csv", dtype={"commit": str})  # a hash can be all digits
     assert list(times["notebook"]) == ["01_data"] and times["seconds"].iloc[0] > 0
     assert times["commit"].iloc[0] == prov["commit"] and times["profile"].iloc[0] == "smoke"

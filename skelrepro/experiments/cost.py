@@ -66,9 +66,12 @@ def done_iterations(run: RunConfig, budget: int, data_id: str, cache: Path | Non
     return min(resume_iteration(run, data_id, cache), budget)
 
 
-def cost_table(jobs: list[Job], data_id: str, speeds: Speeds, cache: Path | None = None) -> pd.DataFrame:
+def cost_table(jobs: list[Job], data_id: str, speeds: Speeds, cache: Path | None = None,
+               held: set[RunConfig] | None = None) -> pd.DataFrame:
     """One row per job name (its families together), and a total over distinct runs:
-    runs, iterations planned, iterations still to train, estimated core-hours."""
+    runs, iterations planned, iterations still to train, estimated core-hours. With
+    ``held`` (the runs whose record the results store holds): those train nothing, and
+    the rows count the records held and missing."""
     rows, need = [], {}
     by_table: dict[str, list[Job]] = {}
     for job in jobs:
@@ -80,18 +83,28 @@ def cost_table(jobs: list[Job], data_id: str, speeds: Speeds, cache: Path | None
         for job in its:  # a run two jobs of one table share counts once, at the larger budget
             for run in job.runs:
                 mine[run] = max(mine.get(run, 0), job.iterations)
-        rows.append(_row(table, sorted({r.family for r in mine}), list(mine.items()), data_id, speeds, cache))
+        rows.append(_row(table, sorted({r.family for r in mine}), list(mine.items()), data_id, speeds,
+                         cache, held))
     rows.append(_row("total (distinct runs)", sorted({r.family for r in need}), list(need.items()),
-                     data_id, speeds, cache))
+                     data_id, speeds, cache, held))
     return pd.DataFrame(rows)
 
 
 def _row(table: str, families: list[str], work: list[tuple[RunConfig, int]], data_id: str,
-         speeds: Speeds, cache: Path | None) -> dict:
-    left = [(run, budget - done_iterations(run, budget, data_id, cache)) for run, budget in work]
-    return {"table": table, "families": ", ".join(families), "runs": len(work),
-            "iterations": sum(b for _, b in work), "to train": sum(n for _, n in left),
-            "core-hours": round(sum(n * speeds.of(run) for run, n in left) / 3.6e6, 2)}
+         speeds: Speeds, cache: Path | None, held: set[RunConfig] | None = None) -> dict:
+    left = [(run, 0 if held is not None and run in held else budget - done_iterations(run, budget, data_id, cache))
+            for run, budget in work]
+    row = {"table": table, "families": ", ".join(families), "runs": len(work)}
+    if held is not None:
+        n_held = sum(run in held for run, _ in work)
+        row.update({"records held": n_held, "records missing": len(work) - n_held})
+    measured = [(run, n) for run, n in left if run.family in speeds.ms]
+    unmeasured = sorted({run.family for run, n in left if n and run.family not in speeds.ms})
+    row.update({"iterations": sum(b for _, b in work), "to train": sum(n for _, n in left),
+                "core-hours": round(sum(n * speeds.of(run) for run, n in measured) / 3.6e6, 2)})
+    if unmeasured:
+        row["note"] = f"speed not measured: {', '.join(unmeasured)}"
+    return row
 
 
 def scaled(speeds: Speeds, ratio: dict[str, float], label: str) -> Speeds:

@@ -71,6 +71,10 @@ class Family:
     build: Builder
     official_iterations: int  # the budget of the family's official code
     stacked: bool = False  # trained by the stacked SkelNet loop instead of the generic one
+    # this family's training code version: it enters the keys of the family's runs (and of
+    # runs that read them), so bumping it when a change alters trained weights retrains
+    # this family alone. Every family starts at 2, the harness-wide version it replaced.
+    code_version: int = 2
 
     def config(self, variant: str):
         try:

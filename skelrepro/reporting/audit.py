@@ -1,5 +1,5 @@
 """Is a results folder one consistent regeneration? The checks a reader would otherwise
-make by hand: one commit, trainer version, data and profile behind every table, published
+make by hand: one commit, the families' code versions, data and profile behind every table, published
 from committed sources; no machine's paths; executed notebooks that ran today's sources,
 each timed on that commit.
 """
@@ -14,7 +14,7 @@ from pathlib import Path
 from skelrepro.reporting.provenance import REPO
 
 # what must agree across every provenance file of one regeneration
-SHARED = ("commit", "trainer_code_version", "data", "profile")
+SHARED = ("commit", "code_versions", "data", "profile")
 TEXT_SUFFIXES = {".csv", ".md", ".json", ".ipynb", ".txt", ".svg"}
 
 

@@ -12,7 +12,7 @@ import torch
 
 from skelrepro.data.manifest import data_id
 from skelrepro.data.synthetic import is_synthetic
-from skelrepro.training.runs import CODE_VERSION
+from skelrepro.models.registry import FAMILIES
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -69,9 +69,9 @@ def provenance(profile: str, data_root: str | Path, seeds, started: float, **ext
     return {
         "commit": commit(),
         "dirty": None if (dirty := dirty_sources()) is None else bool(dirty),
-        # the trainer whose runs made the table: a table older than the current version
-        # cannot be regenerated to the same numbers (runs.CODE_VERSION)
-        "trainer_code_version": CODE_VERSION,
+        # each family's training code version (models/family.py): a table made by an older
+        # trainer cannot be regenerated to the same numbers
+        "code_versions": {name: f.code_version for name, f in sorted(FAMILIES.items())},
         "profile": profile,
         "data": ("synthetic " if is_synthetic(root) else "") + data_id(root),
         "data_path": "synthetic" if is_synthetic(root) else display_path(root),

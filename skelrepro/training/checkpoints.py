@@ -176,11 +176,14 @@ def load_snapshot_state(run: RunConfig, data_id: str, iteration: int, cache: Pat
 
 
 @contextmanager
-def run_lock(run: RunConfig, data_id: str, cache: Path | None = None, wait: bool = False):
+def run_lock(run: RunConfig, data_id: str, cache: Path | None = None, wait: bool = False,
+             name: str = "train.lock"):
     """Hold a run's lock while training it; yields whether this process got it (``wait``
     blocks until it does). The OS drops the lock when its holder exits, killed or not, so
-    no stale lock outlives a crash, and two ``train`` processes can share one cache."""
-    path = run_dir(run, data_id, cache) / "train.lock"
+    no stale lock outlives a crash, and two ``train`` processes can share one cache.
+    ``name``: another lock of the run (the store's fill holds ``record.lock`` while it
+    trains and evaluates a run, around the training's own lock)."""
+    path = run_dir(run, data_id, cache) / name
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "a") as f:
         if fcntl is not None:

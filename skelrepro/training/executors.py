@@ -54,7 +54,15 @@ class LocalPool:
             return
         with ProcessPoolExecutor(max_workers=self.jobs, mp_context=get_context("spawn"),
                                  initializer=watch_parent, initargs=(os.getpid(),)) as pool:
-            yield pool
+            try:
+                yield pool
+            except BaseException:
+                # stopped (a deadline, Ctrl-C): end the workers now instead of waiting for
+                # their runs; every save is atomic, so none leaves half a file
+                for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                    proc.terminate()
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
 
 
 @dataclass(frozen=True)

@@ -38,9 +38,6 @@ class TrainConfig:
         return {k: v for k, v in asdict(self).items() if v != getattr(TrainConfig(), k)}
 
 
-CODE_VERSION = 2  # 2: bulk PCG64 dropout masks (hand-written step). Bump when a change alters trained weights, so old cache entries are not reused
-
-
 # Fields added after the cache was filled enter a run's key only when they differ from
 # their default, so every existing run keeps its key (and its checkpoints).
 KEYED_WHEN_SET = ("holdout", "train_rates", "family", "upstream")
@@ -82,7 +79,9 @@ class RunConfig:
         for name in MODEL_KEYED_WHEN_SET:
             if name in model and model[name] == _field_default(type(self.model), name):
                 del model[name]
-        out = {**asdict(self), "model": model, "code_version": CODE_VERSION}
+        # the run's own family's version (models/family.py): a change to one trainer
+        # moves only that family's keys; an upstream run carries its own
+        out = {**asdict(self), "model": model, "code_version": get_family(self.family).code_version}
         defaults = {f.name: f.default for f in fields(RunConfig) if f.name in KEYED_WHEN_SET}
         for name, default in defaults.items():
             if out[name] == default:

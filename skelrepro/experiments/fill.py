@@ -1,0 +1,226 @@
+"""Filling the results store in bounded steps: ``python -m skelrepro train --hours H``.
+
+The queue is every run of the plan whose record is missing, in a fixed priority order
+(FILL_ORDER, then the deferred families). A run whose snapshots are in the run cache is
+evaluated at once; the others are trained first. A run that merges upstream models is one
+unit with whichever of its upstream runs the cache lacks, so a stop never leaves a chain
+half trained. Consecutive runs of one signature train together (SkelNet stacks them).
+
+A unit starts only if its estimated time (measured speeds x SLOWDOWN) fits in what is left
+of the H hours; at the deadline whatever is training is stopped. Each record is written
+atomically as soon as its run is evaluated, so a stop loses at most the runs in progress
+(and their checkpoints stay in the run cache, for a next step on the same machine).
+"""
+from __future__ import annotations
+
+import signal
+import time
+from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass, field
+
+from skelrepro.experiments.cost import Speeds, done_iterations, load_speeds
+from skelrepro.experiments.plan import TABLES
+from skelrepro.experiments.records import Contents, make_record, plan_contents, store_for
+from skelrepro.training.checkpoints import run_lock
+from skelrepro.training.executors import LocalPool
+from skelrepro.training.runs import RunConfig, snapshot_path
+from skelrepro.training.scheduler import train_runs
+
+# What readers miss first: notebook 04's and 08's runs (their tables are the stale ones),
+# then the rest in the notebooks' order.
+FILL_ORDER = ("crnn_curve", "skeltnet", "rrnn_curve", "baselines", "css_curve", "skelnet",
+              "table3", "table3_budget", "table4", "table4_variance", "cmu_gap", "table4_baselines")
+# Families filled last: a faster trainer for them is due (a change of numerics retrains
+# only that family, so its records wait for it)
+DEFERRED = ("css",)
+SLOWDOWN = 1.3  # measured speeds.json times against this kind of machine (no AMX, shared cores)
+RECORD_LOCK = "record.lock"  # held while a run is trained and evaluated for its record
+EVAL_MARGIN_S = 120  # what a unit's records take to evaluate, at most, on the cpu profile
+
+
+class Deadline(Exception):
+    """The H hours are up."""
+
+
+@dataclass
+class Unit:
+    """Runs trained (in this order of targets) and then evaluated together."""
+
+    train: list[tuple[RunConfig, int, tuple[int, ...]]]  # (run, target, snapshots kept)
+    record: list[Contents]  # the runs whose records it writes
+
+    def signature(self) -> tuple | None:
+        """Units of one signature train together (a single plain run each)."""
+        if len(self.train) != 1 or len(self.record) != 1:
+            return None
+        run, target, snaps = self.train[0]
+        return (run.family, run.dataset, run.model, run.t_out, run.train, target, snaps)
+
+
+@dataclass
+class FillReport:
+    recorded: list[str] = field(default_factory=list)  # run labels whose records were written
+    skipped: list[str] = field(default_factory=list)  # units that did not fit
+    stopped: str = ""  # why it stopped early
+    seconds: float = 0.0
+    core_seconds_trained: float = 0.0  # estimated from the speeds, for the closing note
+
+
+def ordered(contents: dict[RunConfig, Contents]) -> list[Contents]:
+    """Every run's contents in fill order: by its first job in FILL_ORDER, deferred families last."""
+    rank = {t: i for i, t in enumerate(FILL_ORDER)}
+    def key(c: Contents):
+        first = min(rank.get(t, len(rank)) for t in c.tables)
+        return (c.run.family in DEFERRED, first)
+    return sorted(contents.values(), key=key)  # stable: the plan's order within a job
+
+
+def units(ctx, contents: dict[RunConfig, Contents], held: set[str]) -> list[Unit]:
+    """The queue: a unit per run without a record (``held``: the keys with one)."""
+    did, out = ctx.data_id, []
+    for c in ordered(contents):
+        if c.run.key(did) in held:
+            continue
+        chain = [(u.run, u.iteration, (u.iteration,)) for u in c.run.upstream
+                 if not snapshot_path(u.run, did, u.iteration).exists()]
+        for i, (run, it, _) in enumerate(chain):  # an upstream run keeps every snapshot its record reads
+            if run in contents:
+                own = contents[run]
+                chain[i] = (run, max(it, own.last), tuple(sorted({it, *own.iterations})))
+        out.append(Unit([*chain, (c.run, c.last, c.iterations)], [c]))
+    return out
+
+
+def batches(queue: list[Unit]) -> list[Unit]:
+    """Consecutive units of one signature merged (SkelNet stacks them, workers share them)."""
+    out: list[Unit] = []
+    for unit in queue:
+        sig = unit.signature()
+        if out and sig is not None and out[-1].train and _batch_signature(out[-1]) == sig:
+            out[-1].train += unit.train
+            out[-1].record += unit.record
+        else:
+            out.append(Unit(list(unit.train), list(unit.record)))
+    return out
+
+
+def _batch_signature(unit: Unit):
+    sigs = {Unit([t], [c]).signature() for t, c in zip(unit.train, unit.record)} if len(
+        unit.train) == len(unit.record) else {None}
+    return sigs.pop() if len(sigs) == 1 else None
+
+
+def seconds_left(unit: Unit, did: str, speeds: Speeds, workers: int) -> tuple[float, float]:
+    """(wall seconds, core seconds) to train ``unit`` at the measured speeds x SLOWDOWN."""
+    each = [(target - done_iterations(run, target, did)) * speeds.of(run) / 1000 * SLOWDOWN
+            for run, target, _ in unit.train]
+    core = sum(each)
+    chained = len({r.family for r, _, _ in unit.train}) > 1  # upstream first, then the merge
+    wall = core if chained else max(max(each, default=0.0), core / max(1, workers))
+    return wall, core
+
+
+def split_to_fit(unit: Unit, did: str, speeds: Speeds, workers: int, left: float) -> tuple[Unit, Unit | None]:
+    """The longest head of a batch whose training fits in ``left`` seconds, and the rest."""
+    if len(unit.train) != len(unit.record) or len(unit.train) == 1:
+        return unit, None
+    for n in range(len(unit.train), 0, -1):
+        head = Unit(unit.train[:n], unit.record[:n])
+        if seconds_left(head, did, speeds, workers)[0] + EVAL_MARGIN_S <= left:
+            rest = Unit(unit.train[n:], unit.record[n:]) if n < len(unit.train) else None
+            return head, rest
+    return unit, None
+
+
+@contextmanager
+def deadline_at(when: float):
+    """Raise Deadline in this (main) thread at ``when`` (time.monotonic())."""
+    def ring(signum, frame):
+        raise Deadline()
+    old = signal.signal(signal.SIGALRM, ring)
+    signal.setitimer(signal.ITIMER_REAL, max(0.001, when - time.monotonic()))
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
+
+def fill(ctx, hours: float, tables: tuple[str, ...] = TABLES, executor=None,
+         progress: bool = False, log=print) -> FillReport:
+    """Train and evaluate the missing records of ``tables`` for at most ``hours``."""
+    start = time.monotonic()
+    end = start + hours * 3600
+    executor = executor or LocalPool(ctx.jobs)
+    store, speeds, did = store_for(ctx), load_speeds(), ctx.data_id
+    contents = plan_contents(ctx, tables)
+    report = FillReport()
+    queue = batches(units(ctx, contents, set(store.keys())))
+    log(f"{ctx.profile.name}: {len(contents)} records planned, {len(store.keys())} held; "
+        f"{sum(len(u.record) for u in queue)} to make in {hours:g} h")
+    deferred: list[Unit] = []  # units another ``train --hours`` holds: their turn comes last
+    try:
+        with deadline_at(end):
+            while queue or deferred:
+                waiting = not queue
+                unit = queue.pop(0) if queue else deferred.pop(0)
+                with ExitStack() as held:
+                    got = [held.enter_context(run_lock(c.run, did, name=RECORD_LOCK, wait=waiting))
+                           for c in unit.record]
+                    if not all(got):
+                        deferred.append(unit)
+                        continue
+                    unit = _without_records(unit, store, did)
+                    if not unit.record:  # made meanwhile by another process
+                        continue
+                    left = end - time.monotonic()
+                    unit, rest = split_to_fit(unit, did, speeds, executor.workers(), left)
+                    if rest is not None:
+                        queue.insert(0, rest)
+                    wall, core = seconds_left(unit, did, speeds, executor.workers())
+                    if wall + EVAL_MARGIN_S > left:
+                        report.skipped += [c.run.label() for c in unit.record]
+                        continue
+                    began = time.monotonic()
+                    _train(unit, ctx, executor, progress)
+                    trained_s = time.monotonic() - began
+                    report.core_seconds_trained += core / SLOWDOWN
+                    for c in unit.record:
+                        path = store.write(make_record(c, ctx, train_seconds=round(trained_s, 1)))
+                        report.recorded.append(c.run.label())
+                        log(f"record {path.name}: {c.run.label()} ({path.stat().st_size / 1024:.0f} KB)")
+    except Deadline:
+        report.stopped = f"the {hours:g} h were up; the runs in progress stay in the run cache"
+    report.seconds = time.monotonic() - start
+    if report.skipped and not report.stopped:
+        report.stopped = f"{len(report.skipped)} runs did not fit in what was left"
+    log(f"{len(report.recorded)} records written in {report.seconds / 3600:.2f} h"
+        + (f"; stopped: {report.stopped}" if report.stopped else "; the store is complete"
+           if not report.skipped else ""))
+    return report
+
+
+def _without_records(unit: Unit, store, did: str) -> Unit:
+    """``unit`` less the runs whose record another process has written meanwhile."""
+    keep = [not store.has(c.run.key(did)) for c in unit.record]
+    if len(unit.train) == len(unit.record):  # a batch: one run trained per record
+        return Unit([t for t, k in zip(unit.train, keep) if k], [c for c, k in zip(unit.record, keep) if k])
+    return Unit(unit.train, [c for c, k in zip(unit.record, keep) if k])
+
+
+def _train(unit: Unit, ctx, executor, progress: bool) -> None:
+    """Train the unit's runs, upstream first (each target and its snapshots at once)."""
+    groups: dict[tuple, list[RunConfig]] = {}
+    order = []
+    for run, target, snaps in unit.train:
+        key = (bool(run.upstream), target, snaps)
+        if key not in groups:
+            groups[key] = []
+            order.append(key)
+        groups[key].append(run)
+    for key in sorted(order, key=lambda k: k[0]):  # the merging runs after what they read
+        _, target, snaps = key
+        todo = [r for r in groups[key] if not snapshot_path(r, ctx.data_id, target).exists()]
+        if todo:
+            train_runs(todo, ctx.root, ctx.data_id, target, tuple(s for s in snaps if s < target),
+                       device=ctx.device, progress=progress, executor=executor)

@@ -1,0 +1,1 @@
+"""The results store: every run's evaluations as committed data (record.py)."""

@@ -1,0 +1,216 @@
+"""The results store: records written atomically and refused by name when damaged, run keys
+that do not move, per-family code versions, and ``train --hours`` filling the store in
+bounded steps (on the synthetic data)."""
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from skelrepro.__main__ import main
+from skelrepro.data.specs import get_spec
+from skelrepro.eval.metrics import euler_errors
+from skelrepro.eval.protocol import SOURCE_LEN, window_frames, windows_for
+from skelrepro.experiments.evaldata import run_eval_data
+from skelrepro.experiments import fill as fill_module
+from skelrepro.experiments.context import context
+from skelrepro.experiments.fill import fill
+from skelrepro.experiments.plan import CURVE_RUNS, LONG, SHORT, headline_run, skeltnet_runs
+from skelrepro.experiments.profiles import get_profile
+from skelrepro.experiments.records import plan_contents, store_for
+from skelrepro.models.registry import FAMILIES
+from skelrepro.store.record import Record, Store, StoreError, read_record, write_record
+from skelrepro.training.runs import POOLED
+
+DATA_ID = "manifest-3345be40c2967b32"  # our copy of the real data; a key is a pure function of it
+# Keys the committed store and every run cache hold: a change that moves one orphans its
+# record and its weights, so it must be deliberate (and bump that family's code_version).
+PINNED = {
+    "skelnet h36m/walking T=25 seed 0": (lambda: headline_run("h36m", "walking", LONG, 0), "d5af31cbe89eab24"),
+    "skelnet cmu/all T=10 seed 1 noise 0.3": (lambda: headline_run("cmu", POOLED, SHORT, 1, noise_std=0.3),
+                                              "2c3f00b5e279675f"),
+    "crnn curve": (lambda: CURVE_RUNS["crnn"], "3472837fc7874200"),
+    "rrnn curve": (lambda: CURVE_RUNS["rrnn"], "54f2bc2311998621"),
+    "css curve": (lambda: CURVE_RUNS["css"], "e987b7ee670d7ddf"),
+    "Skel-TNet h36m/walking": (lambda: _merging(), "7b115f0100393909"),
+}
+
+
+def _merging():
+    return skeltnet_runs({"h36m": ["walking"]}, get_profile("cpu"))[("Skel-TNet", "h36m", "walking", SHORT)]
+
+
+@pytest.mark.parametrize("name", PINNED)
+def test_run_keys_do_not_move(name):
+    make, key = PINNED[name]
+    assert make().key(DATA_ID) == key
+
+
+def test_a_family_code_version_moves_its_own_keys_and_those_of_runs_reading_it(monkeypatch):
+    before = {name: make().key(DATA_ID) for name, (make, _) in PINNED.items()}
+    monkeypatch.setitem(FAMILIES, "crnn", dataclasses.replace(FAMILIES["crnn"], code_version=3))
+    after = {name: make().key(DATA_ID) for name, (make, _) in PINNED.items()}
+    moved = {name for name in before if before[name] != after[name]}
+    assert moved == {"crnn curve", "Skel-TNet h36m/walking"}  # the merge reads a C-RNN
+
+
+# ------------------------------------------------------------------ the record file
+def _record() -> Record:
+    r = Record({"key": "k1", "profile": "cpu"})
+    r.add(np.arange(12, dtype=np.float16).reshape(3, 4), kind="errors", iteration=10, protocol="srnn8",
+          action="walking", t_out=4, predictor="model", part="complete", noise=0.0)
+    r.add(np.array([1.0, 2.0]), kind="log", column="loss")
+    return r
+
+
+def test_a_record_reads_back_with_numpy_alone(tmp_path):
+    path = write_record(tmp_path / "cpu" / "k1.npz", _record())
+    with np.load(path, allow_pickle=False) as z:
+        meta = json.loads(str(z["meta"]))
+        (entry,) = [e for e in meta["index"] if e["kind"] == "errors"]
+        assert z[entry["array"]].shape == (3, 4)
+    back = read_record(path, "k1")
+    assert np.array_equal(back.errors(10, "srnn8", "walking"), np.arange(12).reshape(3, 4))
+    assert list(back.log()["loss"]) == [1.0, 2.0]
+    assert not list(tmp_path.rglob("*.tmp"))  # nothing left beside it
+
+
+def test_a_cut_file_is_refused_by_name(tmp_path):
+    path = write_record(tmp_path / "cpu" / "k1.npz", _record())
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    with pytest.raises(StoreError, match=r"k1\.npz: damaged record .*delete it and run"):
+        read_record(path)
+
+
+def test_an_altered_array_is_refused_by_its_checksum(tmp_path):
+    path = write_record(tmp_path / "cpu" / "k1.npz", _record())
+    with np.load(path) as z:
+        payload = {n: z[n] for n in z.files}
+    payload["a0"] = payload["a0"] + np.float16(1)  # a whole, readable file with other numbers
+    np.savez_compressed(path, **payload)
+    with pytest.raises(StoreError, match="do not match the checksum"):
+        read_record(path)
+
+
+def test_a_record_of_another_run_or_format_is_refused(tmp_path):
+    path = write_record(tmp_path / "cpu" / "k1.npz", _record())
+    with pytest.raises(StoreError, match="holds run 'k1', not 'k2'"):
+        read_record(path, "k2")
+    np.savez_compressed(path, meta=np.array(json.dumps({"format": 99})))
+    with pytest.raises(StoreError, match="not a format-1 record"):
+        read_record(path)
+    with pytest.raises(StoreError, match="no such record"):
+        read_record(tmp_path / "cpu" / "absent.npz")
+
+
+def test_a_failed_write_leaves_no_file(tmp_path, monkeypatch):
+    def boom(*a, **k):
+        raise OSError("disk full")
+    monkeypatch.setattr(np, "savez_compressed", boom)
+    with pytest.raises(OSError):
+        write_record(tmp_path / "cpu" / "k1.npz", _record())
+    assert not list((tmp_path / "cpu").iterdir())
+
+
+# ------------------------------------------------------------------ train --hours
+SMALL = ("crnn_curve", "rrnn_curve", "skeltnet")  # one curve each and a merging chain
+
+
+@pytest.fixture
+def ctx(synthetic_root, tmp_path, monkeypatch):
+    monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
+    return context("smoke", str(synthetic_root), out_dir=str(tmp_path / "out"), jobs=1)
+
+
+@pytest.fixture(scope="module")
+def filled(synthetic_root, tmp_path_factory):
+    """SMALL's records, filled once for the module's slow tests (its own cache and store)."""
+    base = tmp_path_factory.mktemp("filled")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("SKELREPRO_CACHE", str(base / "cache"))
+        ctx = context("smoke", str(synthetic_root), out_dir=str(base / "out"), jobs=1)
+        report = fill(ctx, 1.0, SMALL, log=lambda m: None)
+    return ctx, report
+
+
+@pytest.mark.slow
+def test_train_hours_fills_the_store_and_a_second_step_trains_nothing(filled, monkeypatch, tmp_path):
+    ctx, report = filled
+    contents = plan_contents(ctx, SMALL)
+    store = store_for(ctx)
+    assert len(report.recorded) == len(contents) == len(store.keys()) and not report.skipped
+    for c in contents.values():
+        rec = store.read(c.run.key(ctx.data_id))
+        assert rec.meta["code_version"] == FAMILIES[c.run.family].code_version
+        assert sorted({e["iteration"] for e in rec.find(kind="errors")}) == list(c.iterations)
+        assert len(rec.log()) > 0
+    merged = [c for c in contents.values() if len(c.run.upstream) == 2]
+    assert merged and all(store.read(c.run.key(ctx.data_id)).find(predictor="upstream mean") for c in merged)
+
+    def refuse(*a, **k):
+        raise AssertionError("a full store trains nothing")
+    with monkeypatch.context() as mp:
+        mp.setattr(fill_module, "train_runs", refuse)
+        mp.setattr(fill_module, "make_record", refuse)
+        assert fill(ctx, 1.0, SMALL, log=lambda m: None).recorded == []
+
+    # the same records again, from an empty run cache: training is deterministic
+    monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache2"))
+    again = context("smoke", str(ctx.root), out_dir=str(tmp_path / "out2"), jobs=1)
+    fill(again, 1.0, ("crnn_curve", "rrnn_curve"), log=lambda m: None)
+    assert len(store_for(again).keys()) == 2
+    for key in store_for(again).keys():
+        assert store_for(again).read(key).meta["sha256"] == store.read(key).meta["sha256"]
+
+
+@pytest.mark.slow
+def test_a_stored_prediction_rescores_to_its_record_errors(filled, synthetic_root):
+    ctx, _ = filled
+    store = store_for(ctx)
+    checked = 0
+    for c in plan_contents(ctx, SMALL).values():
+        if c.exported is None:
+            continue
+        rec = store.read(c.run.key(ctx.data_id))
+        spec = get_spec(c.run.dataset)
+        for entry in rec.find(kind="prediction"):
+            data = run_eval_data(c.run, synthetic_root, entry["action"])
+            windows = windows_for(data, entry["action"], "srnn8", entry["t_out"])
+            assert np.array_equal(windows.starts, rec.get(kind="starts", action=entry["action"],
+                                                         t_out=entry["t_out"]))
+            raw = data.unnormalize(data.normalize(window_frames(data, windows)))
+            errs = euler_errors(rec.arrays[entry["array"]].astype(np.float64), raw[:, SOURCE_LEN:],
+                                spec.euler, observed=raw[:, :SOURCE_LEN])
+            stored = rec.errors(entry["iteration"], "srnn8", entry["action"], entry["t_out"])
+            np.testing.assert_allclose(errs, stored, rtol=2 ** -10, atol=1e-4)  # float16 storage
+            checked += 1
+    assert checked
+
+
+def test_hours_stop_before_a_unit_that_does_not_fit(ctx):
+    report = fill(ctx, 1e-6, ("crnn_curve",), log=lambda m: None)
+    assert report.recorded == [] and report.skipped and not store_for(ctx).keys()
+
+
+def test_the_plan_counts_records_held_and_missing(ctx, capsys, synthetic_root, tmp_path):
+    fill(ctx, 1.0, ("crnn_curve",), log=lambda m: None)
+    assert main(["train", "--profile", "smoke", "--data", str(synthetic_root), "--out", str(tmp_path / "out"),
+                 "--plan", "--format", "json", "--tables", "crnn_curve", "rrnn_curve"]) == 0
+    rows = {r["table"]: r for r in json.loads(capsys.readouterr().out)["tables"]}
+    assert (rows["crnn_curve"]["records held"], rows["crnn_curve"]["to train"]) == (1, 0)
+    assert (rows["rrnn_curve"]["records missing"], rows["rrnn_curve"]["to train"]) == (1, 3)
+
+
+def test_a_damaged_record_in_the_store_is_named(ctx):
+    fill(ctx, 1.0, ("crnn_curve",), log=lambda m: None)
+    store = store_for(ctx)
+    (key,) = store.keys()
+    store.path(key).write_bytes(b"not a record")
+    with pytest.raises(StoreError, match=f"{key}.npz: damaged record"):
+        store.read(key)
+
+
+def test_store_paths_are_per_profile(tmp_path):
+    assert Store(tmp_path, "cpu").path("abc") == tmp_path / "cpu" / "abc.npz"
