@@ -66,13 +66,15 @@ class FillReport:
     core_seconds_trained: float = 0.0  # estimated from the speeds, for the closing note
 
 
-def ordered(contents: dict[RunConfig, Contents]) -> list[Contents]:
-    """Every run's contents in fill order: by its first job in FILL_ORDER, deferred families last."""
+def tier(c: Contents) -> tuple[bool, int]:
+    """A run's place in the fill: deferred families last, then its first job in FILL_ORDER."""
     rank = {t: i for i, t in enumerate(FILL_ORDER)}
-    def key(c: Contents):
-        first = min(rank.get(t, len(rank)) for t in c.tables)
-        return (c.run.family in DEFERRED, first)
-    return sorted(contents.values(), key=key)  # stable: the plan's order within a job
+    return c.run.family in DEFERRED, min(rank.get(t, len(rank)) for t in c.tables)
+
+
+def ordered(contents: dict[RunConfig, Contents]) -> list[Contents]:
+    """Every run's contents in fill order (stable: the plan's order within a job)."""
+    return sorted(contents.values(), key=tier)
 
 
 def units(ctx, contents: dict[RunConfig, Contents], held: set[str]) -> list[Unit]:
@@ -91,23 +93,24 @@ def units(ctx, contents: dict[RunConfig, Contents], held: set[str]) -> list[Unit
     return out
 
 
-def batches(queue: list[Unit]) -> list[Unit]:
-    """Consecutive units of one signature merged (SkelNet stacks them, workers share them)."""
+def batches(queue: list[Unit], tier=lambda unit: 0) -> list[Unit]:
+    """Units of one signature and one ``tier`` (their place in FILL_ORDER) merged into one
+    batch, at the place of the first: SkelNet stacks them, the workers share them. A unit
+    without a signature (a chain) stays on its own, after what it reads."""
     out: list[Unit] = []
+    open_batches: dict[tuple, Unit] = {}
     for unit in queue:
         sig = unit.signature()
-        if out and sig is not None and out[-1].train and _batch_signature(out[-1]) == sig:
-            out[-1].train += unit.train
-            out[-1].record += unit.record
-        else:
-            out.append(Unit(list(unit.train), list(unit.record)))
+        key = (tier(unit), sig)
+        if sig is not None and key in open_batches:
+            open_batches[key].train += unit.train
+            open_batches[key].record += unit.record
+            continue
+        batch = Unit(list(unit.train), list(unit.record))
+        out.append(batch)
+        if sig is not None:
+            open_batches[key] = batch
     return out
-
-
-def _batch_signature(unit: Unit):
-    sigs = {Unit([t], [c]).signature() for t, c in zip(unit.train, unit.record)} if len(
-        unit.train) == len(unit.record) else {None}
-    return sigs.pop() if len(sigs) == 1 else None
 
 
 def seconds_left(unit: Unit, did: str, speeds: Speeds, workers: int) -> tuple[float, float]:
@@ -155,7 +158,7 @@ def fill(ctx, hours: float, tables: tuple[str, ...] = TABLES, executor=None,
     store, speeds, did = store_for(ctx), load_speeds(), ctx.data_id
     contents = plan_contents(ctx, tables)
     report = FillReport()
-    queue = batches(units(ctx, contents, set(store.keys())))
+    queue = batches(units(ctx, contents, set(store.keys())), lambda u: tier(u.record[-1]))
     log(f"{ctx.profile.name}: {len(contents)} records planned, {len(store.keys())} held; "
         f"{sum(len(u.record) for u in queue)} to make in {hours:g} h")
     deferred: list[Unit] = []  # units another ``train --hours`` holds: their turn comes last
