@@ -1,4 +1,4 @@
-"""Command line: ``python -m skelrepro {data check|data synth|train [--plan|--hours H]} ...``."""
+"""Command line: ``python -m skelrepro {data check|data synth|store check|train [--plan|--hours H]} ...``."""
 from __future__ import annotations
 
 import argparse
@@ -16,6 +16,7 @@ from skelrepro.experiments.fill import fill
 from skelrepro.experiments.plan import JOBS, TABLES
 from skelrepro.experiments.records import store_for
 from skelrepro.reporting.provenance import display_path
+from skelrepro.store.record import StoreError, read_record
 from skelrepro.training.executors import executor
 
 
@@ -38,6 +39,25 @@ def print_plan(ctx, tables: list[str], fmt: str) -> None:
         print(table.to_string(index=False))
 
 
+def check_store(root: Path) -> int:
+    """Every record under ``root`` (one folder per profile) read back and checked."""
+    paths = sorted(root.glob("*/*.npz"))
+    bad = []
+    for path in paths:
+        try:
+            read_record(path, path.stem)
+        except StoreError as exc:
+            bad.append(str(exc))
+    for line in bad:
+        print(line)
+    for profile in sorted({p.parent.name for p in paths}):
+        sizes = [p.stat().st_size for p in paths if p.parent.name == profile]
+        print(f"{profile}: {len(sizes)} records, {sum(sizes) / 1024 ** 2:.2f} MB "
+              f"({sum(sizes) / len(sizes) / 1024:.0f} KB on average)")
+    print(f"{len(paths) - len(bad)} of {len(paths)} records whole")
+    return 1 if bad else 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m skelrepro")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -48,6 +68,10 @@ def main(argv: list[str] | None = None) -> int:
     synth = dsub.add_parser("synth", help="write the synthetic dataset (both layouts)")
     synth.add_argument("path")
     synth.add_argument("--seed", type=int, default=0)
+    store = sub.add_parser("store", help="inspect the results store")
+    ssub = store.add_subparsers(dest="store_command", required=True)
+    scheck = ssub.add_parser("check", help="read every record back whole; list its size per profile")
+    scheck.add_argument("path", nargs="?", default="results/store")
     train = sub.add_parser("train", help="train every run a profile's tables need")
     train.add_argument("--profile", default="cpu")
     train.add_argument("--tables", nargs="*", default=list(TABLES), choices=TABLES, metavar="TABLE",
@@ -79,6 +103,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "data" and args.data_command == "synth":
             print(write_synthetic(args.path, seed=args.seed))
             return 0
+        if args.command == "store" and args.store_command == "check":
+            return check_store(Path(args.path))
         if args.command == "train":
             ctx = context(args.profile, str(Path(args.data).resolve()), out_dir=args.out,
                           device=args.device, jobs=args.jobs)

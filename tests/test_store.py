@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,7 +20,9 @@ from skelrepro.experiments.context import context
 from skelrepro.experiments.fill import fill
 from skelrepro.experiments.plan import CURVE_RUNS, LONG, SHORT, headline_run, skeltnet_runs
 from skelrepro.experiments.profiles import get_profile
+from skelrepro.experiments.evaldata import evaluate_runs
 from skelrepro.experiments.records import plan_contents, store_for
+from skelrepro.experiments.results import Results
 from skelrepro.models.registry import FAMILIES
 from skelrepro.store.record import Record, Store, StoreError, read_record, write_record
 from skelrepro.training.runs import POOLED
@@ -132,12 +135,12 @@ def filled(synthetic_root, tmp_path_factory):
         mp.setenv("SKELREPRO_CACHE", str(base / "cache"))
         ctx = context("smoke", str(synthetic_root), out_dir=str(base / "out"), jobs=1)
         report = fill(ctx, 1.0, SMALL, log=lambda m: None)
-    return ctx, report
+    return ctx, report, base / "cache"
 
 
 @pytest.mark.slow
 def test_train_hours_fills_the_store_and_a_second_step_trains_nothing(filled, monkeypatch, tmp_path):
-    ctx, report = filled
+    ctx, report, _ = filled
     contents = plan_contents(ctx, SMALL)
     store = store_for(ctx)
     assert len(report.recorded) == len(contents) == len(store.keys()) and not report.skipped
@@ -167,7 +170,7 @@ def test_train_hours_fills_the_store_and_a_second_step_trains_nothing(filled, mo
 
 @pytest.mark.slow
 def test_a_stored_prediction_rescores_to_its_record_errors(filled, synthetic_root):
-    ctx, _ = filled
+    ctx, _, _ = filled
     store = store_for(ctx)
     checked = 0
     for c in plan_contents(ctx, SMALL).values():
@@ -190,8 +193,8 @@ def test_a_stored_prediction_rescores_to_its_record_errors(filled, synthetic_roo
 
 
 def test_hours_stop_before_a_unit_that_does_not_fit(ctx):
-    report = fill(ctx, 1e-6, ("crnn_curve",), log=lambda m: None)
-    assert report.recorded == [] and report.skipped and not store_for(ctx).keys()
+    report = fill(ctx, 0.01, ("crnn_curve",), log=lambda m: None)  # 36 s: under the evaluation margin
+    assert report.recorded == [] and report.skipped and not report.stopped.startswith("the") and not store_for(ctx).keys()
 
 
 def test_the_plan_counts_records_held_and_missing(ctx, capsys, synthetic_root, tmp_path):
@@ -214,3 +217,70 @@ def test_a_damaged_record_in_the_store_is_named(ctx):
 
 def test_store_paths_are_per_profile(tmp_path):
     assert Store(tmp_path, "cpu").path("abc") == tmp_path / "cpu" / "abc.npz"
+
+
+@pytest.mark.slow
+def test_stored_evaluations_are_the_weights_evaluations_at_float16(filled, monkeypatch):
+    ctx, _, cache = filled
+    monkeypatch.setenv("SKELREPRO_CACHE", str(cache))
+    results = Results(ctx)
+    compared = 0
+    for c in plan_contents(ctx, SMALL).values():
+        for it, protocols in c.readings:
+            for protocol in protocols:
+                if c.run.family == "css" or c.run.upstream:  # first frames / chains: the same path
+                    continue
+                live = evaluate_runs([c.run], ctx.root, ctx.avail, it, protocol)
+                stored = results.evaluations([c.run], it, protocol)
+                assert live.keys() == stored.keys()
+                for k, ev in live.items():
+                    np.testing.assert_allclose(stored[k].errors, ev.errors, rtol=2 ** -11, atol=1e-7)
+                    assert np.array_equal(stored[k].windows.starts, ev.windows.starts)
+                    compared += 1
+    assert compared
+
+
+def test_a_missing_record_names_itself_and_the_command(ctx):
+    run = plan_contents(ctx, ("crnn_curve",))
+    (run,) = run
+    with pytest.raises(StoreError, match=r"no record of crnn .*train --profile smoke"):
+        Results(ctx).evaluation(run, 10, "srnn8", "walking")
+
+
+REPO_STORE = Path(__file__).resolve().parents[1] / "results" / "store"
+MAX_AVERAGE_KB, MAX_PROFILE_MB = 48, 25  # the store's size limits (docs/store.md)
+
+
+def test_every_committed_record_is_whole_and_where_its_key_says():
+    paths = sorted(REPO_STORE.glob("*/*.npz"))
+    if not paths:
+        pytest.skip("no record committed yet")
+    for path in paths:
+        rec = read_record(path, path.stem)
+        assert rec.meta["profile"] == path.parent.name, path
+        assert rec.meta["code_version"] == FAMILIES[rec.meta["family"]].code_version, path
+    for profile in {p.parent.name for p in paths}:
+        sizes = [p.stat().st_size for p in paths if p.parent.name == profile]
+        assert sum(sizes) / len(sizes) <= MAX_AVERAGE_KB * 1024, profile
+        assert sum(sizes) <= MAX_PROFILE_MB * 1024 ** 2, profile
+
+
+def test_store_check_reports_a_damaged_record(tmp_path, capsys):
+    write_record(tmp_path / "cpu" / "k1.npz", _record())
+    (tmp_path / "cpu" / "k2.npz").write_bytes(b"cut")
+    assert main(["store", "check", str(tmp_path)]) == 1
+    out = capsys.readouterr().out
+    assert "k2.npz: damaged record" in out and "1 of 2 records whole" in out
+
+
+@pytest.mark.slow
+def test_the_deadline_stops_a_run_in_progress_and_every_record_written_is_whole(ctx, monkeypatch):
+    monkeypatch.setattr(fill_module, "SLOWDOWN", 0.0)  # every unit looks as if it fits
+    monkeypatch.setattr(fill_module, "EVAL_MARGIN_S", 0.0)
+    report = fill(ctx, 3 / 3600, ("skeltnet",), log=lambda m: None)  # 3 s of a minute's work
+    assert report.stopped.startswith("the 0.000833333 h were up")
+    store = store_for(ctx)
+    assert len(store.keys()) == len(report.recorded) < len(plan_contents(ctx, ("skeltnet",)))
+    for key in store.keys():
+        store.read(key)
+    assert not list(store.folder.glob("*.tmp")) if store.folder.is_dir() else True
