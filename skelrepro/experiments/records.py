@@ -11,7 +11,7 @@ budget and its kept snapshots); the rule below says what is evaluated at each:
 - SkelNet's long-term full model and its "w/o branches" ablation: the error of each body
   part too (Figure 2, the branch gains);
 - a run that merges two upstream models: the mean of their forecasts too (Table 6's "w/o M");
-- the srnn8 predictions of the runs whose tables export them, at the budgets;
+- the srnn8 predictions of the runs whose tables export or animate them, at the budget;
 - the merging weights, where a model has them (Table 5), and the training log.
 
 Errors are stored per window and per frame, so every bootstrap and interval recomputes.
@@ -44,7 +44,9 @@ from skelrepro.training.snapshots import load_snapshot, predictor
 # over 8 windows and 10 frames or more moves by about 1e-4 at most; docs/store.md says so.
 ERROR_DTYPE = np.float16
 PART_VARIANTS = ("skelnet", "no_branches")  # the SkelNet variants whose part errors are read
-EXPORTED_FAMILIES = ("merging", "rrnn", "css")  # besides SkelNet's headline: Tables 1, 2 export them
+# besides SkelNet's headline, the plain variant of these families keeps its srnn8
+# predictions: Tables 1 and 2 export them, notebooks 04 and 08 animate them
+EXPORTED_FAMILIES = ("crnn", "merging", "rrnn", "css")
 MODEL, UPSTREAM_MEAN = "model", "upstream mean"  # the predictors a record evaluates
 
 
