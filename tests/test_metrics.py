@@ -110,3 +110,19 @@ def test_zero_velocity_reproduces_martinez(real_root, action):
     for got, want in zip(ours, ZERO_VELOCITY[action]):
         decimals = len(str(want).split(".")[1])
         assert round(got, decimals) == want, (action, got, want)
+
+
+def test_part_errors_in_one_conversion_are_those_of_one_call_per_part():
+    from skelrepro.data.parts import get_partition
+    from skelrepro.data.specs import get_spec
+    from skelrepro.eval.metrics import euler_errors, euler_part_errors
+    rng = np.random.default_rng(3)
+    for dataset in ("h36m", "cmu"):
+        spec = get_spec(dataset)
+        cols = {"h36m": 99, "cmu": 117}[dataset]  # raw exp-map columns
+        target, pred, observed = (rng.normal(0, 0.5, (4, n, cols)) for n in (10, 10, 50))
+        partition = get_partition(dataset, "five")
+        dims = [partition.metric_dims(g) for g in range(len(partition.names))]
+        together = euler_part_errors(pred, target, spec.euler, observed, dims)
+        for d, errs in zip(dims, together):
+            assert np.array_equal(errs, euler_errors(pred, target, spec.euler, observed, d))

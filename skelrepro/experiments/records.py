@@ -28,7 +28,7 @@ import pandas as pd
 from skelrepro.data.dataset import STANDARD_RATE
 from skelrepro.data.parts import get_partition
 from skelrepro.eval.evaluation import evaluate
-from skelrepro.eval.metrics import euler_errors
+from skelrepro.eval.metrics import euler_part_errors
 from skelrepro.eval.protocol import TRAINING, VALIDATION
 from skelrepro.experiments.evaldata import cmu_per_action_actions, run_eval_data
 from skelrepro.experiments.plan import LONG, SHORT, TABLES, jobs
@@ -195,8 +195,8 @@ def _add_parts(record: Record, ev, euler, entry: dict) -> None:
     """Per body part: the per-window MoF on every test protocol (the branch gains), and on
     srnn8 the per-frame errors too (Figure 2's curves)."""
     partition = get_partition(ev.data.spec.name, "five")
-    for g, part in enumerate(partition.names):
-        errs = euler_errors(ev.pred, ev.target, euler, ev.observed, partition.metric_dims(g))
+    dims = [partition.metric_dims(g) for g in range(len(partition.names))]
+    for part, errs in zip(partition.names, euler_part_errors(ev.pred, ev.target, euler, ev.observed, dims)):
         record.add(errs.mean(axis=1).astype(ERROR_DTYPE), kind="part_mof", part=part, **entry)
         if entry["protocol"] == "srnn8":
             record.add(errs.astype(ERROR_DTYPE), kind="errors", part=part, **entry)
