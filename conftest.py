@@ -1,8 +1,8 @@
 """The whole suite's setting (tests/ and the notebooks nbval runs).
 
 It never reads the user's run cache: SKELREPRO_CACHE points at a fresh temporary folder
-for the whole session (the notebooks' kernels and the runner's inherit it), so a warm
-cache cannot hide a cold-start failure. Tiers: ``pytest -m "not slow and not notebook"``
+for the whole session (the notebooks' kernels and the runner's inherit it), and the smoke
+results store is emptied, so a warm cache cannot hide a cold-start failure. Tiers: ``pytest -m "not slow and not notebook"``
 is the unit tier (about two minutes); CI runs everything.
 """
 from __future__ import annotations
@@ -15,6 +15,10 @@ import pytest
 
 _CACHE = tempfile.mkdtemp(prefix="skelrepro-test-cache-")
 os.environ["SKELREPRO_CACHE"] = _CACHE
+# the smoke profile's results store (build/smoke/store) starts empty too: a record left by
+# an earlier run would hide what a cold start does
+shutil.rmtree(os.path.join(os.path.dirname(os.path.abspath(__file__)), "build", "smoke", "store"),
+              ignore_errors=True)
 
 
 def pytest_sessionfinish(session, exitstatus):

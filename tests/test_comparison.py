@@ -1,7 +1,7 @@
 """The baselines' evaluation: a 25-frame model's short-term rows are its first frames."""
 import numpy as np
 
-from skelrepro.experiments.baselines import first_frames
+from skelrepro.experiments.records import first_frames
 
 
 def test_shorter_horizons_are_read_from_one_rollout():

@@ -13,19 +13,22 @@ from skelrepro.experiments.plan import TABLES
 
 
 @pytest.fixture(autouse=True)
-def own_cache(tmp_path, monkeypatch):
+def out(tmp_path, monkeypatch) -> str:
+    """Each test's own run cache and results store."""
     monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
+    return str(tmp_path / "out")
 
 
-def _plan(root, capsys) -> dict:
-    assert main(["train", "--profile", "smoke", "--data", str(root), "--plan", "--format", "json"]) == 0
+def _plan(root, out, capsys) -> dict:
+    assert main(["train", "--profile", "smoke", "--data", str(root), "--out", out,
+                 "--plan", "--format", "json"]) == 0
     out = json.loads(capsys.readouterr().out)
     return {row["table"]: row for row in out["tables"]}
 
 
-def test_the_plan_prices_every_table_and_subtracts_what_the_cache_holds(synthetic_root, capsys):
+def test_the_plan_prices_every_table_and_subtracts_what_the_cache_holds(synthetic_root, out, capsys):
     speeds = load_speeds()
-    before = _plan(synthetic_root, capsys)
+    before = _plan(synthetic_root, out, capsys)
     assert set(before) == {*TABLES, "total (distinct runs)"}  # every job trains on the synthetic data
     curve = before["crnn_curve"]  # one C-RNN run, 10 iterations (smoke)
     assert (curve["runs"], curve["iterations"], curve["to train"]) == (1, 10, 10)
@@ -34,16 +37,16 @@ def test_the_plan_prices_every_table_and_subtracts_what_the_cache_holds(syntheti
     assert total["to train"] == total["iterations"] <= sum(
         r["iterations"] for t, r in before.items() if t != "total (distinct runs)")  # shared runs once
 
-    ctx = context("smoke", str(synthetic_root))
+    ctx = context("smoke", str(synthetic_root), out_dir=out)
     ctx.train("crnn_curve")
     capsys.readouterr()  # what training printed
-    after = _plan(synthetic_root, capsys)
+    after = _plan(synthetic_root, out, capsys)
     assert after["crnn_curve"]["to train"] == 0
     assert after["total (distinct runs)"]["to train"] == total["to train"] - 10
 
 
-def test_a_run_halfway_counts_what_is_left(synthetic_root):
-    ctx = context("smoke", str(synthetic_root))
+def test_a_run_halfway_counts_what_is_left(synthetic_root, out):
+    ctx = context("smoke", str(synthetic_root), out_dir=out)
     (job,) = ctx.jobs_for("crnn_curve")
     ctx.train("crnn_curve")  # to its budget, 10
     longer = type(job)(job.table, job.runs, 25)

@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from skelrepro.__main__ import main
@@ -21,7 +22,7 @@ from skelrepro.experiments.fill import fill
 from skelrepro.experiments.plan import CURVE_RUNS, LONG, SHORT, headline_run, skeltnet_runs
 from skelrepro.experiments.profiles import get_profile
 from skelrepro.experiments.evaldata import evaluate_runs
-from skelrepro.experiments.records import plan_contents, store_for
+from skelrepro.experiments.records import contents_for, store_for
 from skelrepro.experiments.results import Results
 from skelrepro.models.registry import FAMILIES
 from skelrepro.store.record import Record, Store, StoreError, read_record, write_record
@@ -141,7 +142,7 @@ def filled(synthetic_root, tmp_path_factory):
 @pytest.mark.slow
 def test_train_hours_fills_the_store_and_a_second_step_trains_nothing(filled, monkeypatch, tmp_path):
     ctx, report, _ = filled
-    contents = plan_contents(ctx, SMALL)
+    contents = contents_for(ctx, SMALL)
     store = store_for(ctx)
     assert len(report.recorded) == len(contents) == len(store.keys()) and not report.skipped
     for c in contents.values():
@@ -173,7 +174,7 @@ def test_a_stored_prediction_rescores_to_its_record_errors(filled, synthetic_roo
     ctx, _, _ = filled
     store = store_for(ctx)
     checked = 0
-    for c in plan_contents(ctx, SMALL).values():
+    for c in contents_for(ctx, SMALL).values():
         if c.exported is None:
             continue
         rec = store.read(c.run.key(ctx.data_id))
@@ -225,7 +226,7 @@ def test_stored_evaluations_are_the_weights_evaluations_at_float16(filled, monke
     monkeypatch.setenv("SKELREPRO_CACHE", str(cache))
     results = Results(ctx)
     compared = 0
-    for c in plan_contents(ctx, SMALL).values():
+    for c in contents_for(ctx, SMALL).values():
         for it, protocols in c.readings:
             for protocol in protocols:
                 if c.run.family == "css" or c.run.upstream:  # first frames / chains: the same path
@@ -241,7 +242,7 @@ def test_stored_evaluations_are_the_weights_evaluations_at_float16(filled, monke
 
 
 def test_a_missing_record_names_itself_and_the_command(ctx):
-    run = plan_contents(ctx, ("crnn_curve",))
+    run = contents_for(ctx, ("crnn_curve",))
     (run,) = run
     with pytest.raises(StoreError, match=r"no record of crnn .*train --profile smoke"):
         Results(ctx).evaluation(run, 10, "srnn8", "walking")
@@ -261,8 +262,11 @@ def test_every_committed_record_is_whole_and_where_its_key_says():
         assert rec.meta["code_version"] == FAMILIES[rec.meta["family"]].code_version, path
     for profile in {p.parent.name for p in paths}:
         sizes = [p.stat().st_size for p in paths if p.parent.name == profile]
-        assert sum(sizes) / len(sizes) <= MAX_AVERAGE_KB * 1024, profile
         assert sum(sizes) <= MAX_PROFILE_MB * 1024 ** 2, profile
+        plan = pd.read_csv(REPO_STORE.parents[0] / "plans" / f"{profile}.csv")
+        planned = int(plan.loc[plan["table"] == "total (distinct runs)", "runs"].iloc[0])
+        if len(sizes) == planned:  # the average is the whole profile's (a partial fill's says little)
+            assert sum(sizes) / len(sizes) <= MAX_AVERAGE_KB * 1024, profile
 
 
 def test_store_check_reports_a_damaged_record(tmp_path, capsys):
@@ -280,7 +284,29 @@ def test_the_deadline_stops_a_run_in_progress_and_every_record_written_is_whole(
     report = fill(ctx, 3 / 3600, ("skeltnet",), log=lambda m: None)  # 3 s of a minute's work
     assert report.stopped.startswith("the 0.000833333 h were up")
     store = store_for(ctx)
-    assert len(store.keys()) == len(report.recorded) < len(plan_contents(ctx, ("skeltnet",)))
+    assert len(store.keys()) == len(report.recorded) < len(contents_for(ctx, ("skeltnet",)))
     for key in store.keys():
         store.read(key)
     assert not list(store.folder.glob("*.tmp")) if store.folder.is_dir() else True
+
+
+@pytest.mark.slow
+def test_notebook_04_reads_records_and_never_weights(filled, monkeypatch):
+    """With every record present, notebook 04's library path trains nothing and loads no
+    snapshot: the trainer and both snapshot loaders raise."""
+    from skelrepro.experiments import skeltnet
+    from skelrepro.training import checkpoints, scheduler, snapshots
+
+    ctx, _, _ = filled
+    def refuse(*a, **k):
+        raise AssertionError("weights were read or trained")
+    for module, name in ((fill_module, "train_runs"), (scheduler, "train_runs"), (snapshots, "load_snapshot"),
+                         (checkpoints, "load_snapshot_state"), (fill_module, "make_record")):
+        monkeypatch.setattr(module, name, refuse)
+    fresh = context("smoke", str(ctx.root), out_dir=str(ctx.out_dir), jobs=1)
+    fresh.train("crnn_curve", "skeltnet")
+    evals = {p: skeltnet.evaluations(fresh, p) for p in fresh.profile.protocols}
+    assert len(skeltnet.table5(fresh, evals)) and len(skeltnet.merge_weights(fresh))
+    assert len(skeltnet.table1(fresh, evals, 10)) and len(skeltnet.table6(fresh, evals))
+    assert len(skeltnet.crnn_curve(fresh)) and len(skeltnet.loss_terms(fresh))
+    assert skeltnet.ledger_rows(fresh, evals)

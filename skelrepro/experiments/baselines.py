@@ -25,8 +25,8 @@ from skelrepro.eval.metrics import LONG_METRICS, SHORT_METRICS, TABLE2_METRICS, 
 from skelrepro.eval.protocol import SOURCE_LEN
 from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
-from skelrepro.experiments.evaldata import (eval_data, evaluate_runs, run_eval_data, run_predictor,
-                                            split_curve)
+from skelrepro.experiments.evaldata import eval_data, run_eval_data, split_curve
+from skelrepro.experiments.records import first_frames  # noqa: F401  (exercise 8.2 reads it here)
 from skelrepro.experiments.plan import (BASELINES, CURVE_RUNS, LONG, NOISE_LEVELS, SHORT,
                                         TABLE2_ACTIONS, baseline_noise_runs, baseline_runs,
                                         noise_std, table_runs)
@@ -89,36 +89,17 @@ def protocols(ctx: Context) -> tuple[str, ...]:
 
 
 def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
-    """(method, dataset, action, t_out) -> Evaluation on ``protocol`` of every baseline run,
-    zero-velocity included (ZV), each model loaded once."""
-    runs = baseline_runs(ctx.avail, ctx.profile)
-    predictors: dict = {}
+    """(method, dataset, action, t_out) -> evaluation on ``protocol`` of every baseline run
+    (from its record; CSS's short-term rows are its first 10 frames), zero-velocity
+    included (ZV, from the data)."""
     out = {}
-    for (method, dataset, action, t_out), run in runs.items():
-        if run not in predictors:
-            predict = run_predictor(run, ctx.data_id, ctx.profile.budget(run.family), ctx.device)
-            predictors[run] = first_frames(predict, run.t_out)
-        data = run_eval_data(run, ctx.root, action)
-        out[(method, dataset, action, t_out)] = evaluate(data, action, protocol, t_out, predictors[run])
+    for (method, dataset, action, t_out), run in baseline_runs(ctx.avail, ctx.profile).items():
+        out[(method, dataset, action, t_out)] = ctx.results.evaluation(
+            run, ctx.profile.budget(run.family), protocol, action, t_out)
         if (ZV, dataset, action, t_out) not in out:
-            out[(ZV, dataset, action, t_out)] = evaluate(data, action, protocol, t_out, zero_velocity)
+            out[(ZV, dataset, action, t_out)] = evaluate(run_eval_data(run, ctx.root, action), action,
+                                                         protocol, t_out, zero_velocity)
     return out
-
-
-def first_frames(predict, t_model: int):
-    """``predict`` rolling out ``t_model`` frames once per observed batch, shorter horizons
-    read from its first frames: CSS's short-term rows on windows its long-term rows already
-    scored (H3.6M's are the same) cost nothing more, and the numbers are the same (the
-    rollout is autoregressive)."""
-    last: dict = {}
-
-    def f(observed, t_out):
-        key = observed.tobytes()
-        if key not in last:
-            last.clear()
-            last[key] = predict(observed, max(t_out, t_model))
-        return last[key][:, :t_out].copy()
-    return f
 
 
 def _rows(ctx: Context, evals: dict, protocol: str, t_out: int, metrics: tuple[str, ...],
@@ -150,10 +131,7 @@ def curves(ctx: Context) -> pd.DataFrame:
     and held-out files at every snapshot, zero-velocity as the level."""
     frames = []
     for family, (label, t_out, metric) in CURVES.items():
-        curve = ctx.profile.curves[family]
-        frames.append(split_curve(CURVE_RUNS[family], ctx.root, ctx.avail,
-                                  [*curve.snapshots, curve.iterations], label, t_out, metric,
-                                  ctx.device))
+        frames.append(split_curve(ctx.results, CURVE_RUNS[family], label, t_out, metric))
     return pd.concat(frames, ignore_index=True)
 
 
@@ -190,12 +168,9 @@ def noise_evaluations(ctx: Context, protocol: str, choices: dict[str, Choice]) -
     nearest neighbour (``choices``: nearest_choices(), its library clean) and zero-velocity.
     Each model is loaded once (a CSS model serves all its actions)."""
     out: dict[tuple, dict] = {}
-    loaded: tuple = (None, None)
     for (method, dataset, action, level), run in baseline_noise_runs(ctx.avail, ctx.profile).items():
-        if loaded[0] != run:
-            loaded = run, run_predictor(run, ctx.data_id, ctx.profile.budget(run.family), ctx.device)
-        out.setdefault((OURS[method], level), {})[(dataset, action)] = evaluate(
-            run_eval_data(run, ctx.root, action), action, protocol, LONG, loaded[1], run.noise_std)
+        out.setdefault((OURS[method], level), {})[(dataset, action)] = ctx.results.evaluation(
+            run, ctx.profile.budget(run.family), protocol, action, LONG)
     for level in (0.0,) + NOISE_LEVELS:
         sigma = noise_std(level, "std")
         for dataset, actions in ctx.avail.items():
@@ -306,7 +281,7 @@ def ours_evaluations(ctx: Context, protocols: tuple[str, ...]) -> dict[tuple, di
     for t_out, table in ((LONG, "table1a_test_selection"), (SHORT, "table1b")):
         runs = [r for r in table_runs(table, ctx.avail, ctx.profile) if r.variant == "skelnet"]
         for protocol in protocols:
-            evals = evaluate_runs(runs, ctx.root, ctx.avail, ctx.profile.iterations, protocol, ctx.device)
+            evals = ctx.results.evaluations(runs, ctx.profile.iterations, protocol)
             seeds = sorted({r.seed for r in runs})
             out[("SkelNet", t_out, protocol)] = side(*[{(r.dataset, a): e for (r, a), e in evals.items()
                                                         if r.seed == s} for s in seeds])

@@ -19,8 +19,7 @@ from skelrepro.eval.evaluation import evaluate
 from skelrepro.eval.protocol import TRAINING, VALIDATION, split_windows
 from skelrepro.experiments.baselines import nearest_table
 from skelrepro.experiments.context import Context
-from skelrepro.experiments.evaldata import (cmu_per_action_actions, eval_data, evaluate_runs,
-                                            zero_velocity_rows)
+from skelrepro.experiments.evaldata import cmu_per_action_actions, eval_data, zero_velocity_rows
 from skelrepro.experiments.headline import column_cut_table
 from skelrepro.experiments.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION,
                                         CMU_GAP_REFERENCE, COMBINED, COMBINED_CHANGES,
@@ -46,8 +45,8 @@ def gap_evaluations(ctx: Context, iteration: int, protocol: str) -> dict[str, di
     actions = gap_actions(ctx)
     out: dict[str, dict] = {}
     for label, runs in cmu_gap_runs(ctx.avail, ctx.profile, actions).items():
-        evals = evaluate_runs(runs, ctx.root, {"cmu": list(actions)}, iteration, protocol, ctx.device)
-        out[label] = {action: ev for (_, action), ev in evals.items()}
+        evals = ctx.results.evaluations(runs, iteration, protocol)
+        out[label] = {action: ev for (_, action), ev in evals.items() if action in actions}
     return out
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import pandas as pd
@@ -17,13 +18,15 @@ from skelrepro.data.io import DataError
 from skelrepro.data.manifest import data_id
 from skelrepro.data.synthetic import is_synthetic, synthetic_root_in, write_synthetic
 from skelrepro.experiments.evaldata import available, cmu_per_action_actions
+from skelrepro.experiments.fill import fill
 from skelrepro.experiments.plan import Job, Trained, jobs, table_runs
+from skelrepro.experiments.results import Results
 from skelrepro.experiments.profiles import Profile, get_profile
 from skelrepro.reporting.provenance import REPO, display_path, provenance, repo_path
 from skelrepro.reporting.tables import wide, write_table
 from skelrepro.training.executors import DaskCluster, LocalPool
 from skelrepro.training.runs import RunConfig, cache_root
-from skelrepro.training.scheduler import set_threads, train_runs
+from skelrepro.training.scheduler import set_threads
 
 
 @dataclass(frozen=True)
@@ -52,23 +55,22 @@ class Context:
 
     def train(self, *tables: str, progress: bool = False,
               executor: LocalPool | DaskCluster | None = None) -> Trained:
-        """Train (or find in the cache) every run ``tables`` need, and say how many; returns
-        the jobs (their budgets are the ones the tables report). Jobs of one budget train
-        together, so the workers are better packed. ``executor``: where the tasks run
-        (default: ``self.jobs`` local processes)."""
+        """Make sure the results store holds the record of every run ``tables`` need:
+        train and evaluate the missing ones (experiments.fill, without a deadline), and say
+        how many. Returns the jobs (their budgets are the ones the tables report).
+        ``executor``: where the training runs (default: ``self.jobs`` local processes)."""
+        report = fill(self, None, tables, executor=executor or LocalPool(self.jobs), progress=progress,
+                      log=lambda msg: None)
         planned = self.jobs_for(*tables)
-        merged: dict = {}
-        # runs that read other runs' snapshots (the Merging network) train after all others
-        for job in sorted(planned, key=lambda j: any(r.upstream for r in j.runs)):
-            key = (any(r.upstream for r in job.runs), job.iterations, job.snapshots)
-            merged.setdefault(key, {}).update(dict.fromkeys(job.runs))
-        for (_, iterations, snapshots), runs in merged.items():
-            train_runs(list(runs), self.root, self.data_id, iterations, snapshots,
-                       device=self.device, progress=progress,
-                       executor=executor or LocalPool(self.jobs))
-            print(f"{', '.join(tables)}: {len(runs)} runs at {iterations:,} iterations, "
-                  "trained or found in the cache", flush=True)
+        runs = {r for job in planned for r in job.runs}
+        print(f"{', '.join(tables)}: {len(runs)} runs, their records in the store "
+              f"({len(report.recorded)} made now)", flush=True)
         return Trained(tuple(planned))
+
+    @cached_property
+    def results(self) -> Results:
+        """The evaluations of this context's runs, read from its results store."""
+        return Results(self)
 
     def provenance(self, table: str, **extra) -> dict:
         return provenance(self.profile.name, self.root, self.profile.seeds, self.started,

@@ -23,7 +23,7 @@ from skelrepro.experiments.plan import LONG, SHORT
 from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.reporting.names import ZERO_VELOCITY
 from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
-from skelrepro.training.runs import POOLED, RunConfig, snapshot_path
+from skelrepro.training.runs import POOLED, RunConfig
 from skelrepro.training.snapshots import load_snapshot, predictor
 
 
@@ -104,24 +104,20 @@ def run_actions(run: RunConfig, avail: dict[str, list[str]]) -> list[str]:
     return list(avail.get(run.dataset, [])) if run.action == POOLED else [run.action]
 
 
-def split_curve(run: RunConfig, root: str | Path, avail: dict[str, list[str]],
-                iterations: list[int], label: str, t_out: int, metric: str,
-                device: str = "cpu") -> pd.DataFrame:
+def split_curve(results, run: RunConfig, label: str, t_out: int, metric: str) -> pd.DataFrame:
     """A run trained with validation held out, scored on its training windows and on the
-    held-out files at every snapshot it has among ``iterations`` (``metric`` averaged over
-    the actions it is evaluated on), with zero-velocity as the level (a row without
-    iterations): the curve a reduced budget is checked against (budget_table), in
-    plots.plot_split_curves' layout."""
-    did, rows = data_id(root), []
-    actions = run_actions(run, avail)
-    data = {a: run_eval_data(run, root, a) for a in actions}
+    held-out files at every snapshot its record holds (``metric`` averaged over the actions
+    it is evaluated on), with zero-velocity as the level (a row without iterations): the
+    curve a reduced budget is checked against (budget_table), in plots.plot_split_curves'
+    layout. ``results``: the context's store of evaluations (experiments.results.Results)."""
+    ctx, rows = results.ctx, []
+    actions = run_actions(run, ctx.avail)
+    data = {a: run_eval_data(run, ctx.root, a) for a in actions}
     for split in (TRAINING, VALIDATION):
-        for it in sorted(set(iterations)):
-            if snapshot_path(run, did, it).exists():
-                predict = run_predictor(run, did, it, device)
-                value = np.mean([evaluate(data[a], a, split, t_out, predict).summary()[metric] for a in actions])
-                rows.append(dict(label=label, split=split, iteration=it, action="average", metric=metric,
-                                 value=value, family=run.family))
+        for it in results.iterations(run, split):
+            value = np.mean([results.evaluation(run, it, split, a, t_out).summary()[metric] for a in actions])
+            rows.append(dict(label=label, split=split, iteration=it, action="average", metric=metric,
+                             value=value, family=run.family))
         value = np.mean([evaluate(data[a], a, split, t_out, zero_velocity).summary()[metric] for a in actions])
         rows.append(dict(label=ZERO_VELOCITY, split=split, iteration=None, action="average", metric=metric,
                          value=value, family=run.family))

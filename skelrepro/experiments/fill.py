@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 from skelrepro.experiments.cost import Speeds, done_iterations, load_speeds
 from skelrepro.experiments.plan import TABLES
-from skelrepro.experiments.records import Contents, make_record, plan_contents, store_for
+from skelrepro.experiments.records import Contents, contents_for, make_record, store_for
 from skelrepro.training.checkpoints import run_lock
 from skelrepro.training.executors import LocalPool
 from skelrepro.training.runs import RunConfig, snapshot_path
@@ -137,7 +137,11 @@ def split_to_fit(unit: Unit, did: str, speeds: Speeds, workers: int, left: float
 
 @contextmanager
 def deadline_at(when: float):
-    """Raise Deadline in this (main) thread at ``when`` (time.monotonic())."""
+    """Raise Deadline in this (main) thread at ``when`` (time.monotonic(); inf: never)."""
+    if when == float("inf"):
+        yield
+        return
+
     def ring(signum, frame):
         raise Deadline()
     old = signal.signal(signal.SIGALRM, ring)
@@ -149,18 +153,19 @@ def deadline_at(when: float):
         signal.signal(signal.SIGALRM, old)
 
 
-def fill(ctx, hours: float, tables: tuple[str, ...] = TABLES, executor=None,
+def fill(ctx, hours: float | None, tables: tuple[str, ...] = TABLES, executor=None,
          progress: bool = False, log=print) -> FillReport:
-    """Train and evaluate the missing records of ``tables`` for at most ``hours``."""
+    """Train and evaluate the missing records of ``tables`` for at most ``hours`` (None:
+    until every one is made)."""
     start = time.monotonic()
-    end = start + hours * 3600
+    end = start + hours * 3600 if hours is not None else float("inf")
     executor = executor or LocalPool(ctx.jobs)
     store, speeds, did = store_for(ctx), load_speeds(), ctx.data_id
-    contents = plan_contents(ctx, tables)
+    contents = contents_for(ctx, tables)
     report = FillReport()
     queue = batches(units(ctx, contents, set(store.keys())), lambda u: tier(u.record[-1]))
     log(f"{ctx.profile.name}: {len(contents)} records planned, {len(store.keys())} held; "
-        f"{sum(len(u.record) for u in queue)} to make in {hours:g} h")
+        f"{sum(len(u.record) for u in queue)} to make" + (f" in {hours:g} h" if hours is not None else ""))
     deferred: list[Unit] = []  # units another ``train --hours`` holds: their turn comes last
     try:
         with deadline_at(end):

@@ -188,8 +188,7 @@ def ledger_rows(ctx, iteration: int) -> list[dict]:
     sides = {}
     for protocol in ctx.profile.protocols:
         for label, run in runs.items():
-            predict = run_predictor(run, ctx.data_id, iteration, ctx.device)
-            ev = evaluate(run_eval_data(run, ctx.root, "eating"), "eating", protocol, run.t_out, predict)
+            ev = ctx.results.evaluation(run, iteration, protocol, "eating")
             sides.setdefault(label, {})[protocol] = side({("h36m", "eating"): ev})
         zv = evaluate(eval_data("h36m", ctx.root, "eating"), "eating", protocol, runs["SkelNet"].t_out,
                       zero_velocity)

@@ -92,13 +92,13 @@ def _exports(run: RunConfig, first_seed: int) -> bool:
     return clean and run.family in EXPORTED_FAMILIES and run.variant in EXPORTED_FAMILIES
 
 
-def plan_contents(ctx, tables: tuple[str, ...] = TABLES) -> dict[RunConfig, Contents]:
-    """run -> the contents of its record, for every run ``tables`` train under ``ctx``."""
+def plan_contents(ctx) -> dict[RunConfig, Contents]:
+    """run -> the contents of its record, for every run the plan trains under ``ctx``."""
     first = ctx.profile.seeds[0]
     reads: dict[RunConfig, dict[int, set]] = {}
     budgets: dict[RunConfig, set] = {}
     readers: dict[RunConfig, list] = {}
-    for job in jobs(tables, ctx.avail, ctx.profile, cmu_per_action_actions(ctx.root, ctx.avail)):
+    for job in jobs(TABLES, ctx.avail, ctx.profile, cmu_per_action_actions(ctx.root, ctx.avail)):
         for run in job.runs:
             baseline = run.family in ("rrnn", "css")
             tests = tuple((ctx.profile.baseline_protocols if baseline else ()) or ctx.profile.protocols)
@@ -128,10 +128,27 @@ def plan_contents(ctx, tables: tuple[str, ...] = TABLES) -> dict[RunConfig, Cont
     return out
 
 
-def _first_frames(predict, t_model: int):
-    """A model that always rolls out ``t_model`` frames, read at shorter horizons."""
-    def f(observed: np.ndarray, t_out: int) -> np.ndarray:
-        return predict(observed, max(t_model, t_out))[:, :t_out]
+def contents_for(ctx, tables: tuple[str, ...]) -> dict[RunConfig, Contents]:
+    """The records of the runs ``tables`` train: each holds what *every* table of the plan
+    reads from its run, whichever tables asked for it."""
+    wanted = {r for job in jobs(tables, ctx.avail, ctx.profile, cmu_per_action_actions(ctx.root, ctx.avail))
+              for r in job.runs}
+    return {r: c for r, c in plan_contents(ctx).items() if r in wanted}
+
+
+def first_frames(predict, t_model: int):
+    """``predict`` rolling out ``t_model`` frames once per observed batch, shorter horizons
+    read from its first frames: CSS's short-term rows on windows its long-term rows already
+    scored (H3.6M's are the same) cost nothing more, and the numbers are the same (the
+    rollout is autoregressive)."""
+    last: dict = {}
+
+    def f(observed, t_out):
+        key = observed.tobytes()
+        if key not in last:
+            last.clear()
+            last[key] = predict(observed, max(t_out, t_model))
+        return last[key][:, :t_out].copy()
     return f
 
 
@@ -145,7 +162,7 @@ def _predictors(run: RunConfig, data_id: str, iteration: int, device: str) -> di
     """name -> Predictor: the run's snapshot (and the mean of its two upstream models)."""
     out = {MODEL: predictor(load_snapshot(run, data_id, iteration, device), device)}
     if run.family == "css":
-        out[MODEL] = _first_frames(out[MODEL], run.t_out)
+        out[MODEL] = first_frames(out[MODEL], run.t_out)
     if len(run.upstream) == 2:
         a, b = (predictor(load_snapshot(u.run, data_id, u.iteration, device), device)
                 for u in run.upstream)

@@ -14,7 +14,7 @@ import numpy as np
 
 from skelrepro.data.parts import Partition
 from skelrepro.eval.metrics import summarize
-from skelrepro.eval.protocol import windows_for
+from skelrepro.eval.protocol import SOURCE_LEN, window_frames, windows_for
 from skelrepro.experiments.evaldata import run_actions, run_eval_data
 from skelrepro.experiments.records import MODEL, store_for
 from skelrepro.store.record import Record, StoreError
@@ -30,6 +30,24 @@ class StoredEvaluation:
     parts: dict[str, np.ndarray] = field(default_factory=dict)  # part -> (W, T) (srnn8)
     part_mof: dict[str, np.ndarray] = field(default_factory=dict)  # part -> (W,)
     pred: np.ndarray | None = None  # (W, T, C) raw, where the record keeps it
+    data: object = None  # the MotionData the windows come from, where it is at hand
+
+    @property
+    def observed(self) -> np.ndarray:
+        """(W, 50, C) raw observed frames (clean), from the data."""
+        return self._frames()[0]
+
+    @property
+    def target(self) -> np.ndarray:
+        """(W, T, C) raw ground truth, from the data."""
+        return self._frames()[1]
+
+    def _frames(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.data is None:
+            raise StoreError("the observed frames and the ground truth are the data's: this "
+                             "cell needs the data folder (--data)")
+        norm = self.data.normalize(window_frames(self.data, self.windows))
+        return self.data.unnormalize(norm[:, :SOURCE_LEN]), self.data.unnormalize(norm[:, SOURCE_LEN:])
 
     def summary(self) -> dict[str, float]:
         return summarize(self.errors)
@@ -92,8 +110,21 @@ class Results:
                  for e in rec.find(kind="errors", **where) if e["part"] != "complete"}
         mof = {e["part"]: rec.arrays[e["array"]].astype(np.float64) for e in rec.find(kind="part_mof", **where)}
         preds = rec.find(kind="prediction", **where)
+        data = run_eval_data(run, self.ctx.root, action) if self.ctx.root is not None else None
         return StoredEvaluation(errors, self._windows(run, action, protocol, t_out, len(errors)), parts, mof,
-                                rec.arrays[preds[0]["array"]] if preds else None)
+                                rec.arrays[preds[0]["array"]].astype(np.float64) if preds else None, data)
+
+    def weights(self, run: RunConfig, iteration: int) -> np.ndarray:
+        """The merging weights (w_s, w_t) of a Merging run's snapshot."""
+        return self.record(run).get(kind="weights", iteration=iteration).astype(np.float64)
+
+    def log(self, run: RunConfig):
+        """The run's training log (its record keeps the run cache's log.csv)."""
+        return self.record(run).log()
+
+    def iterations(self, run: RunConfig, protocol: str) -> list[int]:
+        """The iterations the record holds an evaluation on ``protocol`` at."""
+        return sorted({e["iteration"] for e in self.record(run).find(kind="errors", protocol=protocol)})
 
     def evaluations(self, runs: list[RunConfig], iteration: int, protocol: str) -> dict:
         """(run, action) -> StoredEvaluation on ``protocol`` at each run's horizon: what

@@ -19,7 +19,7 @@ from skelrepro.eval.compare import side
 from skelrepro.eval.evaluation import evaluate
 from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
-from skelrepro.experiments.evaldata import run_actions, run_eval_data, run_predictor, split_curve
+from skelrepro.experiments.evaldata import run_actions, run_eval_data, split_curve
 from skelrepro.experiments.plan import CRNN_CURVE_RUN, SHORT, skeltnet_runs
 from skelrepro.experiments.rows import (LAST_MODEL, horizon_table, iterations_note, method_rows,
                                         study_seed_note)
@@ -29,8 +29,8 @@ from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.reporting.export import export_predictions
 from skelrepro.reporting.names import METHOD, SKELTNET, SKELTNET_AVERAGE, ZERO_VELOCITY
 from skelrepro.reporting.tables import attach_paper, with_aggregates
-from skelrepro.training.checkpoints import load_snapshot_state
-from skelrepro.training.runs import POOLED, RunConfig, run_dir
+from skelrepro.experiments.records import UPSTREAM_MEAN
+from skelrepro.training.runs import POOLED, RunConfig
 
 AVERAGE = SKELTNET_AVERAGE
 OURS = SKELTNET
@@ -54,30 +54,23 @@ def budget_note(ctx: Context) -> str:
             f"SkelNet {p.budget('skelnet'):,}; {p.name} profile; {LAST_MODEL}; {study_seed_note(p)}")
 
 
-def _average(a, b):
-    def predict(observed: np.ndarray, t_out: int) -> np.ndarray:
-        return 0.5 * (a(observed, t_out) + b(observed, t_out))
-    return predict
-
-
 def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
-    """(label, dataset, action, t_out) -> Evaluation of every component on ``protocol``,
+    """(label, dataset, action, t_out) -> evaluation of every component on ``protocol``,
     the average "w/o M" and zero-velocity included, each once (a pooled CMU model is scored
-    on every CMU action)."""
+    on every CMU action). The components' come from their records (the average from the
+    Skel-TNet record, which keeps the mean of its two inputs); zero-velocity's from the data."""
     runs = skeltnet_runs(ctx.avail, ctx.profile)
-    out, predictors = {}, {}
-    for (label, dataset, action, t_out), run in runs.items():
-        predictors[(label, dataset, action, t_out)] = run_predictor(run, ctx.data_id, budget(ctx, run), ctx.device)
+    out = {}
     for (label, dataset, action, t_out), run in runs.items():
         for target in run_actions(run, ctx.avail):
-            data = run_eval_data(run, ctx.root, target)
-            out[(label, dataset, target, t_out)] = evaluate(
-                data, target, protocol, t_out, predictors[(label, dataset, action, t_out)])
+            out[(label, dataset, target, t_out)] = ctx.results.evaluation(
+                run, budget(ctx, run), protocol, target, t_out)
             if label == "spatial":
-                mean = _average(predictors[("spatial", dataset, action, t_out)],
-                                predictors[("C-RNN", dataset, action, t_out)])
-                out[(AVERAGE, dataset, target, t_out)] = evaluate(data, target, protocol, t_out, mean)
-                out[(ZV, dataset, target, t_out)] = evaluate(data, target, protocol, t_out, zero_velocity)
+                merged = runs[("Skel-TNet", dataset, action, t_out)]
+                out[(AVERAGE, dataset, target, t_out)] = ctx.results.evaluation(
+                    merged, budget(ctx, merged), protocol, target, t_out, predictor=UPSTREAM_MEAN)
+                out[(ZV, dataset, target, t_out)] = evaluate(run_eval_data(run, ctx.root, target), target,
+                                                             protocol, t_out, zero_velocity)
     return out
 
 
@@ -149,8 +142,7 @@ def merge_weights(ctx: Context) -> pd.DataFrame:
     rows = []
     for (label, dataset, action, t_out), run in skeltnet_runs(ctx.avail, ctx.profile).items():
         if label == "Skel-TNet":
-            state = load_snapshot_state(run, ctx.data_id, budget(ctx, run), map_location="cpu")
-            w_s, w_t = state["weights"].tolist()
+            w_s, w_t = ctx.results.weights(run, budget(ctx, run)).tolist()
             rows.append(dict(dataset=dataset, action=action, t_out=t_out, w_s=w_s, w_t=w_t))
     return pd.DataFrame(rows)
 
@@ -160,11 +152,7 @@ def loss_terms(ctx: Context) -> pd.DataFrame:
     over the H3.6M short-term runs, and the validation curve run's."""
     runs = [r for (label, d, a, t), r in skeltnet_runs(ctx.avail, ctx.profile).items()
             if label == "C-RNN" and d == "h36m" and t == SHORT]
-    logs = []
-    for run in runs:
-        path = run_dir(run, ctx.data_id) / "log.csv"
-        if path.is_file():
-            logs.append(pd.read_csv(path).assign(action=run.action))
+    logs = [ctx.results.log(run).assign(action=run.action) for run in runs]
     if not logs:
         return pd.DataFrame(columns=["iteration", "mse_forced", "mse_free"])
     df = pd.concat(logs)
@@ -173,9 +161,7 @@ def loss_terms(ctx: Context) -> pd.DataFrame:
 
 def crnn_curve(ctx: Context) -> pd.DataFrame:
     """The C-RNN's split curve (evaldata.split_curve), MoF10: its reduced budget's check."""
-    curve = ctx.profile.curves["crnn"]
-    return split_curve(CRNN_CURVE_RUN, ctx.root, ctx.avail, [*curve.snapshots, curve.iterations],
-                       "C-RNN (walking)", SHORT, "MoF10", ctx.device)
+    return split_curve(ctx.results, CRNN_CURVE_RUN, "C-RNN (walking)", SHORT, "MoF10")
 
 
 def claim(evals: dict[str, dict], dataset: str = "h36m", n_boot: int = 2000) -> pd.DataFrame:
@@ -244,12 +230,10 @@ def ledger_rows(ctx: Context, evals: dict[str, dict]) -> list[dict]:
 
 
 def skeltnet_evaluations(ctx: Context, protocol: str, t_out: int = SHORT) -> dict[tuple, object]:
-    """(dataset, action) -> Evaluation of Skel-TNet alone (for the baselines' comparisons)."""
+    """(dataset, action) -> evaluation of Skel-TNet alone (for the baselines' comparisons)."""
     out = {}
     for (label, dataset, action, t), run in skeltnet_runs(ctx.avail, ctx.profile).items():
         if label == "Skel-TNet" and t == t_out:
-            predict = run_predictor(run, ctx.data_id, budget(ctx, run), ctx.device)
             for target in run_actions(run, ctx.avail):
-                out[(dataset, target)] = evaluate(run_eval_data(run, ctx.root, target), target,
-                                                  protocol, t_out, predict)
+                out[(dataset, target)] = ctx.results.evaluation(run, budget(ctx, run), protocol, target, t_out)
     return out

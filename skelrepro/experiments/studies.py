@@ -19,7 +19,7 @@ from skelrepro.eval.compare import gap, side, verdict
 from skelrepro.eval.evaluation import evaluate
 from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
-from skelrepro.experiments.evaldata import eval_data, evaluate_runs
+from skelrepro.experiments.evaldata import eval_data
 from skelrepro.experiments.headline import regime_note
 from skelrepro.experiments.plan import (BUDGET_CHECK, LONG, NOISE_LEVELS, NOISE_READINGS, TABLE3,
                                         TABLE3_EXTRA, noise_std, reading_iterations, study_runs)
@@ -51,8 +51,8 @@ def ablation_evaluations(ctx: Context, iteration: int, protocol: str,
     out = {}
     rows = {**TABLE3, **TABLE3_EXTRA}
     for label, variant in ((k, rows[k]) for k in (labels or rows)):
-        evals = evaluate_runs(study_runs(ctx.avail, ctx.profile.study_seeds, variant=variant),
-                              ctx.root, ctx.avail, iteration, protocol, ctx.device)
+        evals = ctx.results.evaluations(study_runs(ctx.avail, ctx.profile.study_seeds, variant=variant),
+                                        iteration, protocol)
         out[label] = {(run.dataset, action): ev for (run, action), ev in evals.items()}
     if labels is None:
         out[ZV_REFERENCE] = {(d, a): evaluate(eval_data(d, ctx.root, a), a, protocol, LONG, zero_velocity)
@@ -155,14 +155,21 @@ def ledger_rows(ctx: Context, evaluations: dict[str, dict[str, dict]], iteration
     return rows
 
 
+def part_means(ev, partition) -> dict[str, float]:
+    """Each body part's mean error over windows and frames (and 'complete'): a record keeps
+    the per-window part means on every protocol; a live evaluation computes them."""
+    if hasattr(ev, "part_means"):
+        return ev.part_means()
+    return {p: float(c.mean()) for p, c in ev.part_curves(partition).items()}
+
+
 def part_errors(evals: dict, dataset: str) -> pd.DataFrame:
     """Per action and body part, the long-term MoF restricted to that part's joints."""
     partition = get_partition(dataset, "five")
     rows = []
     for (ds, action), ev in evals.items():
         if ds == dataset:
-            curves = ev.part_curves(partition)
-            rows.append({"action": action, **{p: float(c.mean()) for p, c in curves.items()}})
+            rows.append({"action": action, **part_means(ev, partition)})
     return pd.DataFrame(rows).set_index("action")
 
 
@@ -209,8 +216,8 @@ def robustness_evaluations(ctx: Context, protocol: str,
         iteration = reading_iterations(ctx.profile, reading)
         for level in (0.0,) + NOISE_LEVELS:
             sigma = noise_std(level, reading)
-            evals = evaluate_runs(study_runs(ctx.avail, ctx.profile.study_seeds, noise_std=sigma),
-                                  ctx.root, ctx.avail, iteration, protocol, ctx.device)
+            evals = ctx.results.evaluations(study_runs(ctx.avail, ctx.profile.study_seeds, noise_std=sigma),
+                                            iteration, protocol)
             out[(reading, method_name(reading), level)] = {(r.dataset, a): ev for (r, a), ev in evals.items()}
             out[(reading, zv_name(reading), level)] = {
                 (d, a): evaluate(eval_data(d, ctx.root, a), a, protocol, LONG, zero_velocity, sigma)
