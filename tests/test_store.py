@@ -310,3 +310,19 @@ def test_notebook_04_reads_records_and_never_weights(filled, monkeypatch):
     assert len(skeltnet.table1(fresh, evals, 10)) and len(skeltnet.table6(fresh, evals))
     assert len(skeltnet.crnn_curve(fresh)) and len(skeltnet.loss_terms(fresh))
     assert skeltnet.ledger_rows(fresh, evals)
+
+
+@pytest.mark.slow
+def test_a_record_made_for_a_study_stops_at_its_budget_and_grows_when_more_is_read(ctx):
+    """The study (Table 4, 20 iterations in smoke) reads the headline runs' first seed too:
+    its fill trains them to 20, not to the headline's 60; the headline fill goes on to 60."""
+    fill(ctx, 1.0, ("table4",), log=lambda m: None)
+    store = store_for(ctx)
+    shared = [c for c in contents_for(ctx, ("skelnet",)).values() if store.has(c.run.key(ctx.data_id))]
+    assert shared  # the clean study runs are headline runs
+    for c in shared:
+        assert store.read(c.run.key(ctx.data_id)).meta["trained_to"] == ctx.profile.study_iterations
+    fill(ctx, 1.0, ("skelnet",), log=lambda m: None)
+    for c in shared:
+        rec = store.read(c.run.key(ctx.data_id))
+        assert rec.meta["trained_to"] == ctx.profile.iterations and rec.meta["iterations"] == list(c.iterations)

@@ -77,11 +77,12 @@ def ordered(contents: dict[RunConfig, Contents]) -> list[Contents]:
     return sorted(contents.values(), key=tier)
 
 
-def units(ctx, contents: dict[RunConfig, Contents], held: set[str]) -> list[Unit]:
-    """The queue: a unit per run without a record (``held``: the keys with one)."""
+def units(ctx, contents: dict[RunConfig, Contents], held: dict[str, int]) -> list[Unit]:
+    """The queue: a unit per run without a record that reaches its contents (``held``: key
+    -> the iteration its record was evaluated up to)."""
     did, out = ctx.data_id, []
     for c in ordered(contents):
-        if c.run.key(did) in held:
+        if held.get(c.run.key(did), -1) >= c.last:
             continue
         chain = [(u.run, u.iteration, (u.iteration,)) for u in c.run.upstream
                  if not snapshot_path(u.run, did, u.iteration).exists()]
@@ -163,7 +164,7 @@ def fill(ctx, hours: float | None, tables: tuple[str, ...] = TABLES, executor=No
     store, speeds, did = store_for(ctx), load_speeds(), ctx.data_id
     contents = contents_for(ctx, tables)
     report = FillReport()
-    queue = batches(units(ctx, contents, set(store.keys())), lambda u: tier(u.record[-1]))
+    queue = batches(units(ctx, contents, store.trained_to()), lambda u: tier(u.record[-1]))
     log(f"{ctx.profile.name}: {len(contents)} records planned, {len(store.keys())} held; "
         f"{sum(len(u.record) for u in queue)} to make" + (f" in {hours:g} h" if hours is not None else ""))
     deferred: list[Unit] = []  # units another ``train --hours`` holds: their turn comes last
@@ -210,7 +211,8 @@ def fill(ctx, hours: float | None, tables: tuple[str, ...] = TABLES, executor=No
 
 def _without_records(unit: Unit, store, did: str) -> Unit:
     """``unit`` less the runs whose record another process has written meanwhile."""
-    keep = [not store.has(c.run.key(did)) for c in unit.record]
+    held = store.trained_to([c.run.key(did) for c in unit.record])
+    keep = [held.get(c.run.key(did), -1) < c.last for c in unit.record]
     if len(unit.train) == len(unit.record):  # a batch: one run trained per record
         return Unit([t for t, k in zip(unit.train, keep) if k], [c for c, k in zip(unit.record, keep) if k])
     return Unit(unit.train, [c for c, k in zip(unit.record, keep) if k])

@@ -18,6 +18,7 @@ Errors are stored per window and per frame, so every bootstrap and interval reco
 """
 from __future__ import annotations
 
+import dataclasses
 import platform
 import time
 from dataclasses import dataclass
@@ -79,6 +80,13 @@ class Contents:
     def last(self) -> int:
         return self.iterations[-1]
 
+    def up_to(self, iteration: int) -> "Contents":
+        """The readings at ``iteration`` and before (what a run trained that far can give)."""
+        return dataclasses.replace(
+            self, readings=tuple((it, ps) for it, ps in self.readings if it <= iteration),
+            budgets=tuple(b for b in self.budgets if b <= iteration),
+            exported=self.exported if self.exported is not None and self.exported <= iteration else None)
+
 
 def _horizons(run: RunConfig) -> tuple[int, ...]:
     return (SHORT, LONG) if run.family == "css" else (run.t_out,)
@@ -129,11 +137,16 @@ def plan_contents(ctx) -> dict[RunConfig, Contents]:
 
 
 def contents_for(ctx, tables: tuple[str, ...]) -> dict[RunConfig, Contents]:
-    """The records of the runs ``tables`` train: each holds what *every* table of the plan
-    reads from its run, whichever tables asked for it."""
-    wanted = {r for job in jobs(tables, ctx.avail, ctx.profile, cmu_per_action_actions(ctx.root, ctx.avail))
-              for r in job.runs}
-    return {r: c for r, c in plan_contents(ctx).items() if r in wanted}
+    """The records ``tables`` need: for each run they train, what every table of the plan
+    reads from it, up to the largest budget these tables read it at. A record made for a
+    study at 2,000 iterations does not train its run on to the headline's 15,000; a fill
+    that needs more makes the record again, further (the run resumes from its checkpoint)."""
+    target: dict[RunConfig, int] = {}
+    for job in jobs(tables, ctx.avail, ctx.profile, cmu_per_action_actions(ctx.root, ctx.avail)):
+        for run in job.runs:
+            target[run] = max(target.get(run, 0), job.iterations)
+    full = plan_contents(ctx)
+    return {run: full[run].up_to(it) for run, it in target.items()}
 
 
 def first_frames(predict, t_model: int):
@@ -178,6 +191,7 @@ def make_record(contents: Contents, ctx, train_seconds: float | None = None) -> 
     meta = {"key": run.key(did), "label": run.label(), "run": run.describe(), "family": run.family,
             "code_version": family.code_version, "data_id": did, "profile": ctx.profile.name,
             "seed": run.seed, "iterations": list(contents.iterations), "budgets": list(contents.budgets),
+            "trained_to": contents.last,
             "tables": list(contents.tables), "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
             "commit": commit(), "train_wall_s": train_seconds, "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     record = Record(meta)

@@ -166,6 +166,20 @@ class Store:
     def write(self, record: Record) -> Path:
         return write_record(self.path(record.key), record)
 
+    def trained_to(self, keys: list[str] | None = None) -> dict[str, int]:
+        """key -> the iteration each record's run was evaluated up to (of ``keys``, default
+        every record), from its meta alone: for scheduling; a file that cannot say is left
+        out, so it is made again."""
+        out = {}
+        for key in self.keys() if keys is None else [k for k in keys if self.has(k)]:
+            try:
+                with np.load(self.path(key), allow_pickle=False) as z:
+                    meta = json.loads(str(z["meta"]))
+                out[key] = int(meta.get("trained_to", max(meta.get("iterations") or [-1])))
+            except Exception:  # damaged: not held
+                continue
+        return out
+
     def keys(self) -> list[str]:
         return sorted(p.stem for p in self.folder.glob("*.npz")) if self.folder.is_dir() else []
 
