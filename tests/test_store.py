@@ -326,3 +326,29 @@ def test_a_record_made_for_a_study_stops_at_its_budget_and_grows_when_more_is_re
     for c in shared:
         rec = store.read(c.run.key(ctx.data_id))
         assert rec.meta["trained_to"] == ctx.profile.iterations and rec.meta["iterations"] == list(c.iterations)
+
+
+def test_committed_headline_records_give_the_committed_table_1b_seed_rows():
+    """Records made on another machine, from an empty run cache, against Table 1(b) as it
+    was computed from weights: every stored value is within float16's 2^-11 of the float64
+    one, so each mean is within 2^-11 of its value (and the table's 6 decimals)."""
+    table = pd.read_csv(REPO_STORE.parents[0] / "tables" / "table1b.csv")
+    table = table[(table.metric == "MoF10") & (table.seed.astype(str) == "0")
+                  & table.method.str.startswith("SkelNet")]
+    compared = 0
+    for path in sorted((REPO_STORE / "cpu").glob("*.npz")):
+        rec = read_record(path, path.stem)
+        run = rec.meta["run"]
+        if not (run.get("family", "skelnet") == "skelnet" and run["variant"] == "skelnet"
+                and run["t_out"] == SHORT and run["seed"] == 0 and not run["noise_std"]):
+            continue
+        for e in rec.find(kind="errors", part="complete", iteration=15_000):
+            row = table[(table.dataset == run["dataset"]) & (table.protocol == e["protocol"])
+                        & (table.action == e["action"])]
+            if len(row):
+                value = float(row["value"].iloc[0])
+                mean = rec.arrays[e["array"]].astype(np.float64).mean()
+                assert abs(mean - value) <= value * 2 ** -11 + 1e-6, (path.name, e["action"], e["protocol"])
+                compared += 1
+    if not compared:
+        pytest.skip("no committed record of Table 1(b)'s first seed yet")
