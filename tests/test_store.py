@@ -322,7 +322,11 @@ def test_a_record_made_for_a_study_stops_at_its_budget_and_grows_when_more_is_re
     assert shared  # the clean study runs are headline runs
     for c in shared:
         assert store.read(c.run.key(ctx.data_id)).meta["trained_to"] == ctx.profile.study_iterations
+    results = Results(ctx)  # read once before the record grows: it must see the new file
+    first = shared[0]
+    results.evaluation(first.run, ctx.profile.study_iterations, "srnn8", first.actions[0])
     fill(ctx, 1.0, ("skelnet",), log=lambda m: None)
+    assert results.evaluation(first.run, ctx.profile.iterations, "srnn8", first.actions[0]).errors.size
     for c in shared:
         rec = store.read(c.run.key(ctx.data_id))
         assert rec.meta["trained_to"] == ctx.profile.iterations and rec.meta["iterations"] == list(c.iterations)

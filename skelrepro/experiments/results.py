@@ -88,17 +88,20 @@ class Results:
     def __init__(self, ctx):
         self.ctx = ctx
         self.store = store_for(ctx)
-        self._records: dict[str, Record] = {}
+        self._records: dict[str, tuple[tuple, Record]] = {}  # key -> (file stamp, record)
 
     def record(self, run: RunConfig) -> Record:
+        """The run's record, read again when its file changed (a later fill grows it)."""
         key = run.key(self.ctx.data_id)
-        if key not in self._records:
-            if not self.store.has(key):
-                raise StoreError(
-                    f"{self.store.path(key)}: no record of {run.label()}; make it with `python -m "
-                    f"skelrepro train --profile {self.ctx.profile.name} --data DATA --hours H`")
-            self._records[key] = self.store.read(key)
-        return self._records[key]
+        path = self.store.path(key)
+        if not path.is_file():
+            raise StoreError(
+                f"{path}: no record of {run.label()}; make it with `python -m "
+                f"skelrepro train --profile {self.ctx.profile.name} --data DATA --hours H`")
+        stamp = (path.stat().st_mtime_ns, path.stat().st_size)
+        if key not in self._records or self._records[key][0] != stamp:
+            self._records[key] = (stamp, self.store.read(key))
+        return self._records[key][1]
 
     def evaluation(self, run: RunConfig, iteration: int, protocol: str, action: str,
                    t_out: int | None = None, predictor: str = MODEL) -> StoredEvaluation:
