@@ -91,6 +91,18 @@ def euler_errors(
     the window's observed GT frames, needed where the dim selection spans the whole window
     (CMU). ``dims`` restricts the error to a subset of the C columns (per-part error).
     """
+    return euler_part_errors(pred, target, spec, observed, [dims])[0]
+
+
+def euler_part_errors(
+    pred: np.ndarray,
+    target: np.ndarray,
+    spec: EulerSpec,
+    observed: np.ndarray | None,
+    dim_sets: list[np.ndarray | None],
+) -> list[np.ndarray]:
+    """``euler_errors(..., dims=d)`` for every ``d`` of ``dim_sets`` (None: every column),
+    with one Euler conversion instead of one per set."""
     gt = expmap_to_euler(target, spec)
     pr = expmap_to_euler(pred, spec)
     gt[..., :6] = 0.0
@@ -104,42 +116,15 @@ def euler_errors(
         selected = np.concatenate([ob, gt], axis=-2).std(axis=-2) > 1e-4
     else:
         selected = gt.std(axis=-2) > 1e-4  # (W, C)
-    if dims is not None:
-        subset = np.zeros(selected.shape[-1], dtype=bool)
-        subset[np.asarray(dims)] = True
-        selected = selected & subset
-    sq = np.where(selected[..., None, :], (gt - pr) ** 2, 0.0)
-    return np.sqrt(sq.sum(axis=-1))
-
-
-def euler_part_errors(
-    pred: np.ndarray,
-    target: np.ndarray,
-    spec: EulerSpec,
-    observed: np.ndarray | None,
-    dim_sets: list[np.ndarray],
-) -> list[np.ndarray]:
-    """``euler_errors(..., dims=d)`` for every ``d`` of ``dim_sets``, with one Euler
-    conversion instead of one per set (the same numbers, bit for bit)."""
-    gt = expmap_to_euler(target, spec)
-    pr = expmap_to_euler(pred, spec)
-    gt[..., :6] = 0.0
-    if spec.zero_prediction_globals:
-        pr[..., :6] = 0.0
-    if spec.std_over_window:
-        if observed is None:
-            raise ValueError("this metric selects dims over the whole window: pass observed")
-        ob = expmap_to_euler(observed, spec)
-        ob[..., :6] = 0.0
-        selected = np.concatenate([ob, gt], axis=-2).std(axis=-2) > 1e-4
-    else:
-        selected = gt.std(axis=-2) > 1e-4
     diff = (gt - pr) ** 2
     out = []
     for dims in dim_sets:
-        subset = np.zeros(selected.shape[-1], dtype=bool)
-        subset[np.asarray(dims)] = True
-        sq = np.where((selected & subset)[..., None, :], diff, 0.0)
+        mask = selected
+        if dims is not None:
+            subset = np.zeros(selected.shape[-1], dtype=bool)
+            subset[np.asarray(dims)] = True
+            mask = selected & subset
+        sq = np.where(mask[..., None, :], diff, 0.0)
         out.append(np.sqrt(sq.sum(axis=-1)))
     return out
 
