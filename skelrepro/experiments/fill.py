@@ -114,9 +114,12 @@ def batches(queue: list[Unit], tier=lambda unit: 0) -> list[Unit]:
     return out
 
 
-def seconds_left(unit: Unit, did: str, speeds: Speeds, workers: int) -> tuple[float, float]:
-    """(wall seconds, core seconds) to train ``unit`` at the measured speeds x SLOWDOWN."""
-    each = [(target - done_iterations(run, target, did)) * speeds.of(run) / 1000 * SLOWDOWN
+def seconds_left(unit: Unit, did: str, speeds: Speeds, workers: int,
+                 slowdown: float | None = None) -> tuple[float, float]:
+    """(wall seconds, core seconds) to train ``unit`` at the measured speeds x ``slowdown``
+    (SLOWDOWN unless given)."""
+    slowdown = SLOWDOWN if slowdown is None else slowdown
+    each = [(target - done_iterations(run, target, did)) * speeds.of(run) / 1000 * slowdown
             for run, target, _ in unit.train]
     core = sum(each)
     chained = len({r.family for r, _, _ in unit.train}) > 1  # upstream first, then the merge
@@ -186,14 +189,15 @@ def fill(ctx, hours: float | None, tables: tuple[str, ...] = TABLES, executor=No
                     unit, rest = split_to_fit(unit, did, speeds, executor.workers(), left)
                     if rest is not None:
                         queue.insert(0, rest)
-                    wall, core = seconds_left(unit, did, speeds, executor.workers())
+                    wall, _ = seconds_left(unit, did, speeds, executor.workers())
                     if wall + EVAL_MARGIN_S > left:
                         report.skipped += [c.run.label() for c in unit.record]
                         continue
+                    at_speeds = seconds_left(unit, did, speeds, executor.workers(), slowdown=1.0)[1]
                     began = time.monotonic()
                     _train(unit, ctx, executor, progress)
                     trained_s = time.monotonic() - began
-                    report.core_seconds_trained += core / SLOWDOWN
+                    report.core_seconds_trained += at_speeds
                     for c in unit.record:
                         path = store.write(make_record(c, ctx, train_seconds=round(trained_s, 1)))
                         report.recorded.append(c.run.label())
