@@ -10,8 +10,10 @@ import torch
 
 import skelrepro.training.scheduler as tr
 from skelrepro.data.manifest import data_id
-from skelrepro.experiments import evaldata, headline
-from skelrepro.experiments.plan import skelnet_runs
+from skelrepro.experiments import headline
+from skelrepro.experiments.context import context
+from skelrepro.experiments.fill import fill
+from skelrepro.experiments.records import ERROR_DTYPE
 from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
 from skelrepro.models.skelnet_backprop import loss_and_grad
 from skelrepro.reporting import export, names
@@ -192,23 +194,37 @@ def test_run_key_covers_the_configuration():
     assert len(keys) == 6 and base.key("d") != base.key("other-data")
 
 
-def test_exported_predictions_rescore_to_the_table(synthetic_root, tmp_path, monkeypatch):
-    monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
-    did = data_id(synthetic_root)
-    avail = evaldata.available(synthetic_root)
-    runs = [RunConfig("h36m", "smoking", 25), skelnet_runs(avail, (0,))[4]]  # + the CMU pooled run
-    assert runs[1].dataset == "cmu"
-    train_runs(runs, synthetic_root, did, 8, progress=False)
-    table, evals = headline.skelnet_table("table1a", runs, synthetic_root, avail, 8, ("srnn8",), ("MoF25",))
+@pytest.fixture(scope="module")
+def skelnet_records():
+    """The smoke profile's SkelNet records (three seeds; the first at snapshots 10 to 60),
+    made once in the session's smoke store, where notebook 02 (which nbval runs after the
+    tests) reads them rather than training them again."""
+    ctx = context("smoke", None, jobs=2)
+    fill(ctx, None, ("skelnet",), log=lambda m: None)
+    return ctx
+
+
+# A table read from records carries their float16 errors: a mean of positive values each
+# rounded to half an ulp is within that relative distance of the exact mean.
+STORED = float(np.finfo(ERROR_DTYPE).eps) / 2
+
+
+@pytest.mark.slow
+def test_exported_predictions_rescore_to_the_table(skelnet_records, tmp_path):
+    ctx = skelnet_records
+    budget = ctx.profile.budget("skelnet")
+    table, evals = headline.skelnet_table(ctx, "table1a", budget, ("srnn8",), ("MoF25",))
+    assert {run.seed for run, _ in evals} == {0} and {run.dataset for run, _ in evals} == {"h36m", "cmu"}
     paths = export.export_predictions(evals, tmp_path / "out", "table1a")
-    assert len(paths) == 1 + len(avail["cmu"])
+    assert len(paths) == len(evals)
     for path in paths:
         z = np.load(path)
         assert z["prediction"].dtype == np.float32 and z["prediction"].shape[:2] == (8, 25)
-        row = table[(table.method == names.METHOD) & (table.action == str(z["action"]))
-                    & (table.dataset == str(z["dataset"])) & (table.seed == "mean")]
+        rows = table[(table.method == str(z["method"])) & (table.action == str(z["action"]))
+                     & (table.dataset == str(z["dataset"]))]
+        row = rows[rows.seed == "0"] if (rows.seed == "0").any() else rows[rows.seed == "mean"]  # one seed
         assert int(z["seed"]) == 0 and path.name.endswith("_seed0.npz")
-        assert export.rescore(path)["MoF25"] == pytest.approx(row["value"].iloc[0], abs=1e-5)
+        assert export.rescore(path)["MoF25"] == pytest.approx(row["value"].iloc[0], rel=STORED, abs=1e-6)
 
 
 RESULTS = Path(__file__).resolve().parents[1] / "results"
@@ -266,18 +282,16 @@ def test_column_cut_diagnostic_on_committed_cmu_predictions():
     assert export.rescore(path, columns=117) == export.rescore(path)
 
 
-def test_test_set_selection_is_the_minimum_and_labelled(synthetic_root, tmp_path, monkeypatch):
-    monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
-    did = data_id(synthetic_root)
-    avail = evaldata.available(synthetic_root)
-    runs = [RunConfig("h36m", "eating", 10)]
-    train_runs(runs, synthetic_root, did, 8, snapshots=(4,), progress=False)
-    values = [headline.skelnet_table("table1b", runs, synthetic_root, avail, it, ("srnn8",), ("MoF10",))[0]
-              .query("method == @names.METHOD and action == 'eating'")["value"].iloc[0] for it in (4, 8)]
-    sel = headline.test_selection_table("table1b", runs, synthetic_root, avail, (4, 8), "MoF10")
-    row = sel[sel.action == "eating"].iloc[0]
-    assert row["value"] == pytest.approx(min(values)) and row["method"] == headline.SELECTED
-    assert "TEST set" in row["note"]
+@pytest.mark.slow
+def test_test_set_selection_is_the_minimum_and_labelled(skelnet_records):
+    ctx = skelnet_records
+    snaps = (10, 20, 40, 60)
+    eating = next(r for r in ctx.runs("table1b") if r.seed == 0 and r.action == "eating")
+    values = [ctx.results.evaluation(eating, it, "srnn8", "eating").summary()["MoF10"] for it in snaps]
+    sel = headline.test_selection_table(ctx, "table1b", ctx.runs("table1b"), snaps, "MoF10")
+    row = sel[(sel.dataset == "h36m") & (sel.action == "eating")].iloc[0]
+    assert row["value"] == pytest.approx(min(values), abs=1e-12) and row["method"] == headline.SELECTED
+    assert f"iteration {snaps[int(np.argmin(values))]}" in row["note"] and "TEST set" in row["note"]
 
 
 def test_two_trainers_sharing_a_cache_never_train_one_run_twice(synthetic_root, tmp_path):
@@ -324,23 +338,22 @@ def test_a_trainer_locks_a_run_only_when_it_starts_it(synthetic_root, tmp_path, 
     assert all(snapshot_path(r, did, 2, cache).exists() for r in (first, later))
 
 
-def test_a_table_of_several_seeds_keeps_each_seed_and_shows_their_mean_and_spread(synthetic_root, tmp_path,
-                                                                                monkeypatch):
+@pytest.mark.slow
+def test_a_table_of_several_seeds_keeps_each_seed_and_shows_their_mean_and_spread(skelnet_records, tmp_path):
     from skelrepro.reporting.tables import main_rows, to_markdown
-    monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
-    did = data_id(synthetic_root)
-    avail = evaldata.available(synthetic_root)
-    runs = [RunConfig("h36m", a, 25, seed=s) for s in (0, 1) for a in avail["h36m"][:2]]
-    train_runs(runs, synthetic_root, did, 8, progress=False)
-    table, first = headline.skelnet_table("table1a", runs, synthetic_root, avail, 8, ("srnn8",), ("MoF25",))
-    ours = table[table.method == names.METHOD]
-    assert sorted(set(ours.seed)) == ["0", "1", "mean"]
+    ctx = skelnet_records
+    seeds = [str(s) for s in ctx.profile.seeds]
+    assert len(seeds) == 3
+    table, first = headline.skelnet_table(ctx, "table1a", ctx.profile.budget("skelnet"), ("srnn8",), ("MoF25",))
+    ours = table[(table.method == names.METHOD) & (table.dataset == "h36m")]
+    assert sorted(set(ours.seed)) == [*seeds, "mean"]
     assert {k[0].seed for k in first} == {0}  # the first seed's evaluations, for export
-    for action in [*avail["h36m"][:2], "average"]:
+    for action in [*ctx.avail["h36m"][:2], "average"]:
         by = ours[ours.action == action].set_index("seed")["value"]
-        assert by["mean"] == pytest.approx((by["0"] + by["1"]) / 2, abs=1e-12)
+        values = [by[s] for s in seeds]
+        assert by["mean"] == pytest.approx(np.mean(values), abs=1e-12)
         sd = ours[(ours.action == action) & (ours.seed == "mean")]["seed_sd"].iloc[0]
-        assert sd == pytest.approx(abs(by["0"] - by["1"]) / np.sqrt(2), abs=1e-12) and sd > 0
+        assert sd == pytest.approx(np.std(values, ddof=1), abs=1e-12) and sd > 0
     assert len(main_rows(table)) == len(table[table.seed.isin(["mean"])])  # zero-velocity is a mean row
     md = to_markdown(table, "t")
     assert " ± " in md and "the CSV keeps each seed's row" in md

@@ -8,30 +8,27 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from skelrepro.data.manifest import data_id
 from skelrepro.data.parts import get_partition
 from skelrepro.data.synthetic import is_synthetic
 from skelrepro.eval.compare import side
 from skelrepro.eval.evaluation import evaluate
 from skelrepro.experiments.claims import Method, compare
-from skelrepro.experiments.evaldata import (eval_data, evaluate_runs, run_eval_data, run_predictor,
-                                            zero_velocity_rows)
+from skelrepro.experiments.evaldata import eval_data, zero_velocity_rows
 from skelrepro.models.skelnet import FAMILY as SKELNET
 from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.reporting import paper as paper_numbers
 from skelrepro.reporting.export import rescore
 from skelrepro.reporting.names import METHOD, PER_ACTION, ZERO_VELOCITY, method_of
 from skelrepro.reporting.tables import attach_paper, main_rows, summary_rows, with_aggregates
-from skelrepro.training.runs import POOLED, RunConfig, run_dir
+from skelrepro.training.runs import POOLED, RunConfig
 
 PAPER_METHODS = {METHOD: "SkelNet", PER_ACTION: "SkelNet"}
 
 
-def skelnet_table(table: str, runs: list[RunConfig], root: str | Path,
-                  avail: dict[str, list[str]], iteration: int, protocols: tuple[str, ...],
-                  metrics: tuple[str, ...], actions: tuple[str, ...] | None = None,
-                  device: str = "cpu") -> tuple[pd.DataFrame, dict]:
-    """SkelNet rows beside zero-velocity and the paper.
+def skelnet_table(ctx, table: str, iteration: int, protocols: tuple[str, ...],
+                  metrics: tuple[str, ...], actions: tuple[str, ...] | None = None) -> tuple[pd.DataFrame, dict]:
+    """SkelNet rows of ``table``'s runs, read from their records, beside zero-velocity and
+    the paper.
 
     A method trained with several seeds gets one row per seed (``seed`` = 0, 1, ...) and
     the mean over them (``seed`` = "mean", the seeds' sample std in ``seed_sd``). The mean
@@ -40,9 +37,10 @@ def skelnet_table(table: str, runs: list[RunConfig], root: str | Path,
     the srnn8 evaluations of the first seed (for predictions and plots). Actions listed in
     ``actions`` but not evaluable get a row saying so.
     """
+    runs, root, avail = ctx.runs(table), ctx.root, ctx.avail
     rows, per_seed, first = [], {}, {}
     for protocol in protocols:
-        evals = evaluate_runs(runs, root, avail, iteration, protocol, device)
+        evals = ctx.results.evaluations(runs, iteration, protocol)
         if protocol == "srnn8":
             first = {k: v for k, v in evals.items() if k[0].seed == runs[0].seed}
         by_action: dict = {}
@@ -123,19 +121,15 @@ def column_cut_table(paths: list[Path], columns: int = OFFICIAL_CMU_COLUMNS) -> 
     return pd.DataFrame(rows)
 
 
-def part_curves(runs: dict[str, RunConfig], root: str | Path, action: str, iteration: int,
-                device: str = "cpu") -> dict[str, dict[str, np.ndarray]]:
-    """Figure 2: per-part error curves on srnn8, one entry per labelled run, and
-    zero-velocity's (the level a model that has learnt nothing reaches)."""
-    did = data_id(root)
+def part_curves(ctx, runs: dict[str, RunConfig], action: str, iteration: int) -> dict[str, dict[str, np.ndarray]]:
+    """Figure 2: per-part error curves on srnn8, one entry per labelled run (from its
+    record), and zero-velocity's (the level a model that has learnt nothing reaches)."""
     out = {}
     for label, run in runs.items():
-        data = run_eval_data(run, root, action)
-        predict = run_predictor(run, did, iteration, device)
-        ev = evaluate(data, action, "srnn8", run.t_out, predict)
+        ev = ctx.results.evaluation(run, iteration, "srnn8", action)
         out[label] = ev.part_curves(get_partition(run.dataset, "five"))
     first = next(iter(runs.values()))
-    zv = evaluate(eval_data(first.dataset, root, action), action, "srnn8", first.t_out, zero_velocity)
+    zv = evaluate(eval_data(first.dataset, ctx.root, action), action, "srnn8", first.t_out, zero_velocity)
     out[ZERO_VELOCITY] = zv.part_curves(get_partition(first.dataset, "five"))
     return out
 
@@ -200,16 +194,11 @@ def ledger_rows(ctx, iteration: int) -> list[dict]:
                     "MoF25", better, worse, sides["zero"], "02")]
 
 
-def training_logs(runs: list[RunConfig], root: str | Path) -> dict[str, pd.DataFrame]:
+def training_logs(ctx, runs: list[RunConfig]) -> dict[str, pd.DataFrame]:
     """The training logs of the first seed's runs (the other seeds train the same way)."""
-    did = data_id(root)
-    out = {}
     first = min((r.seed for r in runs), default=0)
-    for run in (r for r in runs if r.seed == first):
-        path = run_dir(run, did) / "log.csv"
-        if path.is_file():
-            out[f"{run.dataset}/{run.action} T={run.t_out}"] = pd.read_csv(path)
-    return out
+    return {f"{run.dataset}/{run.action} T={run.t_out}": ctx.results.log(run)
+            for run in runs if run.seed == first}
 
 
 def variant_table() -> pd.DataFrame:
@@ -227,9 +216,8 @@ def variant_table() -> pd.DataFrame:
 SELECTED = "SkelNet (test-set selection)"
 
 
-def test_selection_table(table: str, runs: list[RunConfig], root: str | Path,
-                         avail: dict[str, list[str]], snapshots: tuple[int, ...], metric: str,
-                         device: str = "cpu") -> pd.DataFrame:
+def test_selection_table(ctx, table: str, runs: list[RunConfig], snapshots: tuple[int, ...],
+                         metric: str) -> pd.DataFrame:
     """The official code's practice, for comparison only: per action, the snapshot with the
     lowest srnn8 error. It selects on the test set, so it is never a headline number. The
     first seed's runs only (picking a seed on the test set too would flatter it further)."""
@@ -237,7 +225,7 @@ def test_selection_table(table: str, runs: list[RunConfig], root: str | Path,
     rows = []
     best: dict = {}
     for it in snapshots:
-        for (run, action), ev in evaluate_runs(runs, root, avail, it, "srnn8", device).items():
+        for (run, action), ev in ctx.results.evaluations(runs, it, "srnn8").items():
             value = ev.summary()[metric]
             if (run.dataset, action) not in best or value < best[(run.dataset, action)][0]:
                 best[(run.dataset, action)] = (value, it, len(ev.windows))
@@ -246,4 +234,4 @@ def test_selection_table(table: str, runs: list[RunConfig], root: str | Path,
                              (metric,), note=f"seed {runs[0].seed}, best of snapshots {list(snapshots)} "
                                              f"on the TEST set: iteration {it} (optimistic, not a result)")
     return attach_paper(with_aggregates(rows), table, {SELECTED: "SkelNet"},
-                        real_data=not is_synthetic(root))
+                        real_data=not is_synthetic(ctx.root))
