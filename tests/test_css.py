@@ -118,6 +118,95 @@ def test_each_update_steps_only_its_network():
     assert all(s["step"] == 1 for s in opt.state.values())  # one Adam step each, as two Adams count
 
 
+class _Recorder:
+    """An optimizer that keeps the gradients it is asked to step with."""
+
+    def __init__(self, model):
+        self.params, self.grads = list(model.parameters()), None
+
+    def zero_grad(self, set_to_none=True):
+        for p in self.params:
+            p.grad = None
+
+    def step(self):
+        self.grads = [None if p.grad is None else p.grad.clone() for p in self.params]
+
+
+def test_the_generator_update_gives_autograds_gradients_and_none_to_the_discriminator():
+    """g_step asks no gradient of the discriminator's weights; the generator's gradients are
+    bit for bit those of plain autograd through both networks."""
+    x, actions = torch.randn(4, 75, 54), ["walking", "eating", "walking", "sitting"]
+    reference = _model(**NARROW).train()
+    labels = reference.labels(actions)
+    g = torch.Generator().manual_seed(3)
+    s = reference.config.observed
+    predicted = reference.rollout(x[:, :s], 25, x[:, s:], g)
+    score = reference.discriminate(reference.fake(x, predicted), labels, g)
+    loss = (torch.nn.functional.mse_loss(predicted, x[:, s:]) + reference.config.gan
+            * torch.nn.functional.binary_cross_entropy_with_logits(score, torch.ones_like(score)))
+    loss.backward()
+    model = _model(**NARROW).train()
+    recorder = _Recorder(model)
+    model.g_step(x, labels, recorder, torch.Generator().manual_seed(3))
+    own = {id(p) for p in model.generator_parameters()}
+    for (name, ref), p, got in zip(reference.named_parameters(), recorder.params, recorder.grads):
+        if id(p) in own:
+            assert got is not None and torch.equal(got, ref.grad), name
+        else:
+            assert got is None and ref.grad is not None, name
+    assert all(p.requires_grad for p in model.parameters())
+
+
+def test_the_discriminator_update_in_one_batch_equals_two_passes():
+    """d_step sends the real and the fake windows through the discriminator as one batch,
+    with the masks two passes would draw: loss and gradients as two passes, to float32
+    tolerance (other masks would move them far more)."""
+    x, actions = torch.randn(4, 75, 54), ["walking", "eating", "walking", "sitting"]
+    reference = _model(**NARROW).train()
+    labels = reference.labels(actions)
+    g = torch.Generator().manual_seed(4)
+    s = reference.config.observed
+    with torch.no_grad():
+        predicted = reference.rollout(x[:, :s], 25, x[:, s:], g)
+    real = reference.discriminate(x, labels, g)
+    fake = reference.discriminate(reference.fake(x, predicted), labels, g)
+    bce = torch.nn.functional.binary_cross_entropy_with_logits
+    loss = bce(real, torch.ones_like(real)) + bce(fake, torch.zeros_like(fake))
+    loss.backward()
+    model = _model(**NARROW).train()
+    recorder = _Recorder(model)
+    got = model.d_step(x, labels, recorder, torch.Generator().manual_seed(4))
+    torch.testing.assert_close(got, loss.detach())
+    own = {id(p) for p in model.discriminator_parameters()}
+    for (name, ref), p, grad in zip(reference.named_parameters(), recorder.params, recorder.grads):
+        if id(p) in own:
+            torch.testing.assert_close(grad, ref.grad, msg=name)
+        else:
+            assert grad is None, name
+
+
+def test_the_fused_adam_steps_as_the_reference_adam():
+    """The model's fused Adam moves every parameter as torch's reference (for-each) Adam with
+    the same groups, to float32 tolerance, over a GAN iteration."""
+    models = [_model(**NARROW).train() for _ in range(2)]
+    fused, _ = models[0].configure_optimizer()
+    index = {id(p): i for i, p in enumerate(models[0].parameters())}
+    twin = list(models[1].parameters())
+    c = models[1].config
+    reference = torch.optim.Adam([{"params": [twin[index[id(p)]] for p in group["params"]],
+                                   "weight_decay": group["weight_decay"]} for group in fused.param_groups],
+                                 lr=c.lr, betas=(0.9, 0.999), eps=1e-8, foreach=True, fused=False)
+    assert all(g["fused"] for g in fused.param_groups) and not any(g["fused"] for g in reference.param_groups)
+    for model, opt in zip(models, (fused, reference)):
+        draws = torch.Generator().manual_seed(5)
+        draw = lambda: (torch.randn(4, 75, 54, generator=draws), ["walking", "eating"] * 2)  # noqa: E731
+        for _ in range(2):
+            model.train_step(draw, 25, opt, torch.Generator().manual_seed(6))
+    for (name, a), b in zip(models[0].named_parameters(), models[1].parameters()):
+        torch.testing.assert_close(a, b, msg=name)
+    assert any(not torch.equal(a, b) for a, b in zip(models[0].parameters(), _model(**NARROW).parameters()))
+
+
 def test_without_the_gan_term_the_discriminator_never_moves():
     model = _model("css_no_gan")
     opt, _ = model.configure_optimizer()

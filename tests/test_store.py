@@ -37,7 +37,7 @@ PINNED = {
                                               "2c3f00b5e279675f"),
     "crnn curve": (lambda: CURVE_RUNS["crnn"], "3472837fc7874200"),
     "rrnn curve": (lambda: CURVE_RUNS["rrnn"], "54f2bc2311998621"),
-    "css curve": (lambda: CURVE_RUNS["css"], "e987b7ee670d7ddf"),
+    "css curve": (lambda: CURVE_RUNS["css"], "ae901a98a7a20edb"),  # CSS at code version 3
     "Skel-TNet h36m/walking": (lambda: _merging(), "7b115f0100393909"),
 }
 

@@ -74,6 +74,18 @@ def denormals_flushed():
         torch.set_flush_denormal(False)
 
 
+@contextmanager
+def frozen(params: list[nn.Parameter]):
+    """The graph built while it runs asks no gradient of ``params``."""
+    for p in params:
+        p.requires_grad_(False)
+    try:
+        yield
+    finally:
+        for p in params:
+            p.requires_grad_(True)
+
+
 def _tf_padding(size: int, kernel: int, padding: str) -> tuple[int, int]:
     """TF's padding along one axis at stride 2: SAME pads to ceil(size / 2) outputs, the
     odd pixel at the end; VALID pads nothing."""
@@ -83,9 +95,10 @@ def _tf_padding(size: int, kernel: int, padding: str) -> tuple[int, int]:
     return total // 2, total - total // 2
 
 
-def _mask(x: torch.Tensor, p: float, generator: torch.Generator | None) -> torch.Tensor:
+def _mask(shape: tuple[int, ...], p: float, generator: torch.Generator | None, like: torch.Tensor) -> torch.Tensor:
+    """Dropout's scaled keep-mask, of ``like``'s dtype and device."""
     keep = 1.0 - p
-    return (torch.rand(x.shape, generator=generator, device=x.device) < keep).to(x.dtype) / keep
+    return (torch.rand(shape, generator=generator, device=like.device) < keep).to(like.dtype) / keep
 
 
 class Encoder(nn.Module):
@@ -97,22 +110,31 @@ class Encoder(nn.Module):
         channels = (1, 4 * filters, 8 * filters, 8 * filters)
         self.convs = nn.ModuleList(nn.Conv2d(a, b, KERNEL, STRIDE, bias=False)
                                    for a, b in zip(channels, channels[1:]))
-        self.pads, (t, d) = [], (frames, dim)
-        for _ in self.convs:
+        self.pads, self.shapes, (t, d) = [], [], (frames, dim)
+        for conv in self.convs:
             pt, pd = _tf_padding(t, KERNEL[0], padding), _tf_padding(d, KERNEL[1], padding)
             self.pads.append((*pd, *pt))  # F.pad order: last axis (dim) first
             t = (t + sum(pt) - KERNEL[0]) // STRIDE + 1
             d = (d + sum(pd) - KERNEL[1]) // STRIDE + 1
-        self.out_shape = (t, d, channels[-1])
+            self.shapes.append((t, d, conv.out_channels))  # each convolution's output (NHWC)
+        self.out_shape = self.shapes[-1]
         self.fc = nn.Linear(t * d * channels[-1], out)
 
-    def forward(self, x: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
+    def masks(self, batch: int, generator: torch.Generator | None) -> list[torch.Tensor]:
+        """The dropout masks of one training pass over ``batch`` windows (NHWC), drawn in the
+        order the pass itself draws them."""
+        return [_mask((batch, *shape), p, generator, self.fc.weight) for shape, p in zip(self.shapes, DROPOUT)]
+
+    def forward(self, x: torch.Tensor, generator: torch.Generator | None,
+                masks: list[torch.Tensor] | None = None) -> torch.Tensor:
+        """``masks``: drawn beforehand (``masks``) where one pass stands for several."""
         # channels last (TF's NHWC): ~1.6x faster convolutions on CPU, and a free flatten
         h = x[:, None].contiguous(memory_format=torch.channels_last)  # (B, 1, T, D)
-        for conv, pad, p in zip(self.convs, self.pads, DROPOUT):
+        for i, (conv, pad, p) in enumerate(zip(self.convs, self.pads, DROPOUT)):
             h = F.leaky_relu(conv(F.pad(h, pad)), 0.2)
-            if self.training:  # masks drawn in NHWC order
-                h = h * _mask(h.permute(0, 2, 3, 1), p, generator).permute(0, 3, 1, 2)
+            if self.training:
+                mask = masks[i] if masks is not None else _mask(h.permute(0, 2, 3, 1).shape, p, generator, h)
+                h = h * mask.permute(0, 3, 1, 2)
         return self.fc(h.permute(0, 2, 3, 1).flatten(1))
 
 
@@ -157,7 +179,7 @@ class CSS(Forecaster):
         for t in range(t_out):
             h = F.leaky_relu(self.dec_1(torch.cat([h_long, self.ste(win, generator)], 1)), 0.2)
             if self.training:
-                h = h * _mask(h, 0.5, generator)
+                h = h * _mask(h.shape, 0.5, generator, h)
             y = self.dec_2(h) + win[:, -1]
             outs.append(y)
             nxt = y
@@ -176,9 +198,9 @@ class CSS(Forecaster):
         head = torch.cat([window[:, : s - 1], window[:, s : s + 1]], 1) if self.config.faithful else window[:, :s]
         return torch.cat([head, predicted], 1)
 
-    def discriminate(self, seq: torch.Tensor, labels: torch.Tensor,
-                     generator: torch.Generator | None) -> torch.Tensor:
-        h = F.relu(self.disc(seq, generator))
+    def discriminate(self, seq: torch.Tensor, labels: torch.Tensor, generator: torch.Generator | None,
+                     masks: list[torch.Tensor] | None = None) -> torch.Tensor:
+        h = F.relu(self.disc(seq, generator, masks))
         one_hot = F.one_hot(labels, len(self.actions)).to(seq.dtype)
         return self.d_2(F.relu(self.d_1(torch.cat([h, one_hot], 1))))[:, 0]
 
@@ -188,12 +210,16 @@ class CSS(Forecaster):
     def d_step(self, window: torch.Tensor, labels: torch.Tensor, optimizer: torch.optim.Optimizer,
                generator: torch.Generator | None) -> torch.Tensor:
         """One discriminator update: real windows against the generator's (dropout on, no
-        gradient to it)."""
+        gradient to it). Both go through the discriminator as one batch, with the masks the
+        two passes would draw (the real's, then the fake's)."""
         s = self.config.observed
         with torch.no_grad():
             predicted = self.rollout(window[:, :s], window.shape[1] - s, window[:, s:], generator)
-        real = self.discriminate(window, labels, generator)
-        fake = self.discriminate(self.fake(window, predicted), labels, generator)
+        real_masks = self.disc.masks(len(window), generator)
+        fake_masks = self.disc.masks(len(window), generator)
+        both = torch.cat([window, self.fake(window, predicted)])
+        real, fake = self.discriminate(both, torch.cat([labels, labels]), generator,
+                                       [torch.cat(m) for m in zip(real_masks, fake_masks)]).split(len(window))
         loss = (F.binary_cross_entropy_with_logits(real, torch.ones_like(real))
                 + F.binary_cross_entropy_with_logits(fake, torch.zeros_like(fake)))
         self._update(loss, optimizer, self.discriminator_parameters())
@@ -201,14 +227,17 @@ class CSS(Forecaster):
 
     def g_step(self, window: torch.Tensor, labels: torch.Tensor, optimizer: torch.optim.Optimizer,
                generator: torch.Generator | None) -> tuple[torch.Tensor, torch.Tensor]:
-        """One generator update: reconstruction MSE plus the non-saturating GAN term (the
-        discriminator's gradients from it are dropped: its optimizer does not step here)."""
+        """One generator update: reconstruction MSE plus the non-saturating GAN term. The
+        discriminator's weights take no gradient from it (its optimizer does not step here),
+        so its backward computes only what reaches the prediction: the same gradients, a
+        sixth fewer operations."""
         s = self.config.observed
         predicted = self.rollout(window[:, :s], window.shape[1] - s, window[:, s:], generator)
         rec = F.mse_loss(predicted, window[:, s:])
         adv = rec.new_zeros(())
         if self.config.gan:
-            score = self.discriminate(self.fake(window, predicted), labels, generator)
+            with frozen(self.discriminator_parameters()):
+                score = self.discriminate(self.fake(window, predicted), labels, generator)
             adv = F.binary_cross_entropy_with_logits(score, torch.ones_like(score))
         self._update(rec + self.config.gan * adv, optimizer, self.generator_parameters())
         return rec.detach(), adv.detach()
@@ -247,7 +276,7 @@ class CSS(Forecaster):
         biases = [p for n, p in self.named_parameters() if n.endswith("bias")]
         opt = torch.optim.Adam([{"params": weights, "weight_decay": c.l2},
                                 {"params": biases, "weight_decay": 0.0}],
-                               lr=c.lr, betas=(0.9, 0.999), eps=1e-8)
+                               lr=c.lr, betas=(0.9, 0.999), eps=1e-8, fused=True)
         return opt, torch.optim.lr_scheduler.StepLR(opt, c.decay_every, c.decay)
 
 
@@ -266,4 +295,4 @@ def _build(config: CSSConfig, dataset: str, t_out: int, generator, upstream) -> 
     return CSS(config, dims(dataset), get_spec(dataset).actions, PADDING[dataset], generator)
 
 
-FAMILY = Family("css", "CSS", VARIANTS, build=_build, official_iterations=ITERATIONS)
+FAMILY = Family("css", "CSS", VARIANTS, build=_build, official_iterations=ITERATIONS, code_version=3)
