@@ -205,7 +205,7 @@ def test_every_family_curve_holds_out_validation(name):
 # and snapshots, as their cache keys. Today's run cache holds these runs; a change that moves
 # a key orphans them (hours of training), so it must be deliberate: update the digest then.
 CPU_PLAN_DATA_ID = "manifest-3345be40c2967b32"
-CPU_PLAN_DIGEST = "877d7ed9fcdad17e79aafe16fb01221ec4fe31f36cfae82e98e58f7a5eea2648"
+CPU_PLAN_DIGEST = "ed717f410408b676ce0c1c8be5b0108ad1b2f8aae84e680a17aafbff75ff6ebb"  # CSS at code version 3
 
 
 @pytest.mark.realdata
