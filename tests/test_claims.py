@@ -1,12 +1,13 @@
 """Paired comparisons and the claims ledger: verdicts that could go either way."""
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from skelrepro.data.io import DataError
-from skelrepro.eval.compare import gap, side, verdict
+from skelrepro.eval.compare import gap, readings_disagree, side, verdict
 from skelrepro.reporting import claims
 
 
@@ -20,6 +21,9 @@ class _Ev:
     errors: np.ndarray
     windows: _Windows
 
+
+
+SPREAD = (0.005, "a test's seed spread")  # weighs a one-seed gap
 
 def _ev(errors):
     errors = np.asarray(errors, float)
@@ -35,15 +39,18 @@ def test_the_gap_is_worse_minus_better_averaged_over_actions_with_an_interval():
     g = gap(side(_side(0.5)), side(_side(0.6, seed=1)))
     assert abs(g["difference"] - 0.1) < 0.01 and g["ci_low"] < g["difference"] < g["ci_high"]
     assert g["actions"] == 2 and g["windows"] == 256 and g["seeds"] == 1 and np.isnan(g["seed_sd"])
-    assert verdict(g) == ("holds", "")
+    assert verdict(g, margin=0.3, spread=SPREAD) == ("holds", "")
     reverse = gap(side(_side(0.6, seed=1)), side(_side(0.5)))
-    assert verdict(reverse) == ("contradicted", "")
+    assert verdict(reverse, margin=0.3, spread=SPREAD) == ("contradicted", "")
+    assert verdict(g, margin=0.3) == ("unresolved", "one seed, and no seed spread measured for it")
+    assert verdict(g, margin=0.3, spread=(0.2, "three seeds elsewhere")) == (
+        "unresolved", "one seed, within the seed spread 0.200 (three seeds elsewhere)")
 
 
 def test_eight_noisy_windows_leave_a_small_gap_unresolved():
     g = gap(side(_side(0.50, n=8, sd=0.3)), side(_side(0.51, n=8, sd=0.3, seed=1)))
     assert g["ci_low"] < 0 < g["ci_high"]
-    assert verdict(g) == ("unresolved", "the window interval contains 0")
+    assert verdict(g, margin=0.3, spread=SPREAD) == ("unresolved", "the window interval contains 0")
 
 
 def test_seeds_that_disagree_leave_it_unresolved():
@@ -52,12 +59,17 @@ def test_seeds_that_disagree_leave_it_unresolved():
     better = side(_side(0.40), _side(0.62, seed=2))
     g = gap(better, side(_side(0.55, seed=1)))
     assert g["seeds"] == 2 and g["seed_min"] < 0 < g["seed_max"] and g["seed_sd"] > 0.1
-    assert g["ci_low"] > 0 and verdict(g) == ("unresolved", "the seeds disagree")
+    assert g["ci_low"] > 0 and verdict(g, margin=0.3) == ("unresolved", "the seeds disagree")
 
 
-def test_a_side_behind_zero_velocity_cannot_win_a_comparison():
+def test_a_subject_short_of_half_the_papers_margin_is_under_trained_and_its_foil_may_trail():
     g = gap(side(_side(0.5)), side(_side(0.8, seed=1)))
-    assert verdict(g, (0.2, -0.1)) == ("unresolved", "a side is not ahead of zero-velocity")
+    assert verdict(g, margin=0.04, paper_margin=0.1, spread=SPREAD) == (
+        "under-trained", "0.040 ahead of zero-velocity, under half the paper's 0.100")
+    assert verdict(g, margin=0.05, paper_margin=0.1, spread=SPREAD) == ("holds", "")  # half is enough
+    assert verdict(g, margin=-0.01, spread=SPREAD)[0] == "under-trained"  # no paper margin: ahead at all
+    # the worse side 0.3 behind the better one trails zero-velocity: the claim still holds
+    assert verdict(g, margin=0.2, paper_margin=0.3, spread=SPREAD)[0] == "holds"
 
 
 def test_sides_on_different_windows_are_refused():
@@ -80,11 +92,13 @@ def test_the_ledger_gathers_every_notebook_and_the_readme_block_follows_it(tmp_p
     claims.frame([_row(), _row(dataset="cmu", lo=-0.02)]).to_csv(tmp_path / "tables" / "claims_02.csv", index=False)
     claims.frame([_row("C beats D", why="D is not trained")]).to_csv(tmp_path / "tables" / "claims_08.csv", index=False)
     ledger = claims.gather(tmp_path)
-    assert list(ledger.verdict) == ["holds", "unresolved", "unresolved"]
-    assert claims.counts(ledger) == {"holds": 1, "contradicted": 0, "unresolved": 2}
+    assert list(ledger.verdict) == ["holds", "unresolved", "not measured"]
+    assert claims.counts(ledger) == {"holds": 1, "contradicted": 0, "unresolved": 1, "under-trained": 0,
+                                     "not measured": 1}
     assert "**holds**" in claims.sentence(next(ledger.itertuples()))
     md = claims.to_markdown(ledger)
-    assert "3 comparisons the paper draws: 1 hold, 0 are contradicted, 2 are unresolved" in md
+    assert ("3 comparisons the paper draws: 1 holds, 0 are contradicted, 1 is unresolved, 0 are "
+            "under-trained at this budget and 1 is not measured") in md
     readme = f"# x\n\n{claims.README_BEGIN}\nSTALE\n{claims.README_END}\n\nrest\n"
     new = claims.with_glance(readme, ledger)
     assert "STALE" not in new and new.endswith("rest\n")
@@ -111,23 +125,33 @@ def test_the_committed_readme_shows_the_committed_ledger():
 
 def test_a_comparable_claim_holds_inside_the_band_and_fails_outside_it():
     base = dict(seeds=1, seed_min=np.nan, seed_max=np.nan, actions=2)
-    inside = dict(base, difference=0.002, ci_low=-0.01, ci_high=0.012)
-    assert verdict(inside, kind="comparable") == ("holds", "")
-    assert verdict(inside)[0] == "unresolved"  # the same gap does not make one beat the other
+    judge = lambda g, kind="beats": verdict(g, kind, margin=0.3, spread=(0.001, "t"))  # noqa: E731
+    inside = dict(base, difference=0.002, ci_low=-0.004, ci_high=0.008)
+    assert judge(inside, "comparable") == ("holds", "")
+    assert judge(inside)[0] == "unresolved"  # the same gap does not make one beat the other
     apart = dict(base, difference=0.08, ci_low=0.05, ci_high=0.11)
-    assert verdict(apart, kind="comparable") == ("contradicted", "")
-    edge = dict(base, difference=0.015, ci_low=0.005, ci_high=0.025)
-    assert verdict(edge, kind="comparable")[0] == "unresolved"
-    assert verdict(dict(base, difference=-0.005, ci_low=-0.015, ci_high=0.004), kind="no better")[0] == "holds"
+    assert judge(apart, "comparable") == ("contradicted", "")
+    edge = dict(base, difference=0.008, ci_low=0.002, ci_high=0.014)
+    assert judge(edge, "comparable") == ("unresolved", "the interval crosses the ±0.01 band")
+    assert judge(dict(base, difference=-0.003, ci_low=-0.008, ci_high=0.002), "no better")[0] == "holds"
+    assert judge(dict(base, difference=-0.03, ci_low=-0.04, ci_high=-0.02), "no better")[0] == "contradicted"
+    assert judge(apart, "breaks") == judge(apart, "beats") == ("holds", "")
     with pytest.raises(ValueError, match="unknown kind"):
-        verdict(inside, kind="better")
+        judge(inside, "better")
 
 
 def test_an_unmeasured_margin_or_non_finite_errors_never_hold():
     g = dict(difference=0.1, ci_low=0.05, ci_high=0.15, seeds=1, seed_min=0.1, seed_max=0.1, actions=2)
-    assert verdict(g, (np.nan, -1.0)) == ("unresolved", "the margin over zero-velocity was not measured")
-    assert verdict(g, (1.0, np.nan))[0] == "unresolved"
-    assert verdict(dict(g, ci_high=np.nan)) == ("unresolved", "errors that are not finite")
+    assert verdict(g, spread=SPREAD) == ("unresolved", "the subject's margin over zero-velocity was not measured")
+    assert verdict(dict(g, ci_high=np.nan), margin=1.0) == ("unresolved", "errors that are not finite")
+    assert verdict(dict(g, actions=0), margin=1.0) == ("not measured", "nothing here measures it")
+
+
+def test_the_eight_window_reading_is_flagged_where_it_points_against_the_verdict():
+    assert readings_disagree("beats", "holds", -0.01) and not readings_disagree("beats", "holds", 0.02)
+    assert readings_disagree("beats", "contradicted", 0.05)
+    assert readings_disagree("comparable", "holds", 0.03) and not readings_disagree("comparable", "holds", 0.004)
+    assert not readings_disagree("beats", "unresolved", -1.0) and not readings_disagree("beats", "holds", np.nan)
 
 
 def test_results_are_never_published_from_uncommitted_sources(monkeypatch):
@@ -139,3 +163,18 @@ def test_results_are_never_published_from_uncommitted_sources(monkeypatch):
     monkeypatch.setattr(reproduce, "dirty_sources", lambda: None)
     with pytest.raises(DataError, match="git cannot tell"):
         reproduce.run("smoke", None, "results")
+
+
+def test_the_catalogue_quotes_the_paper_briefly_and_names_its_kinds(tmp_path):
+    cat = claims.catalogue()
+    assert len(cat) > 50 and cat.quote.str.split().str.len().max() <= 25
+    assert {"Table 1(a)", "Table 3", "Table 4", "Table 5", "Table 6", "Figure 2"} <= set(cat.section)
+    paper = Path(__file__).resolve().parents[2] / "shared" / "paper" / "skelnet_aaai2019.txt"
+    if paper.is_file():
+        text = " ".join(paper.read_text().split()).lower()
+        missing = [r.id for r in cat.itertuples() if r.quote != "(table)" and " ".join(r.quote.split()).lower() not in text]
+        assert not missing, missing
+    broken = cat.assign(kind=cat.kind.replace({"beats": "better"}))
+    broken.to_csv(tmp_path / "c.csv", index=False)
+    with pytest.raises(DataError, match=r"c.csv: kinds \['better'\]"):
+        claims.catalogue(tmp_path / "c.csv")

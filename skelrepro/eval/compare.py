@@ -69,49 +69,86 @@ def gap(better: Side, worse: Side, frames=None, n_boot: int = 2000,
                 actions=len(keys), windows=windows)
 
 
-# "comparable": the paper's word where it puts two methods level; the band a gap must stay
-# inside to be called that, in radians (twice the paper's printed precision of 0.01)
-COMPARABLE = 0.02
-KINDS = ("beats", "comparable", "no better")
+def level(s: Side, frames=None) -> float:
+    """A side's error: each action's mean over windows (and seeds), averaged over actions."""
+    return float(np.mean([_per_window(evs, frames).mean() for evs in s.values()])) if s else np.nan
 
 
-def verdict(g: dict, ahead_of_zero_velocity: tuple[float, float] = (np.inf, np.inf),
-            kind: str = "beats") -> tuple[str, str]:
-    """(holds | contradicted | unresolved, why) for a 256-window ``gap`` of a claim of
-    ``kind``: better "beats" worse (gap > 0), the two are "comparable" (|gap| < COMPARABLE),
-    or worse is "no better" than better (gap > -COMPARABLE).
+# The paper prints errors to two decimals, so two errors it shows as level can differ by up
+# to one unit of that digit: the band of "comparable" and "no better", the same in every row.
+BAND = 0.01
+KINDS = ("beats", "comparable", "no better", "breaks")
+VERDICTS = ("holds", "contradicted", "unresolved", "under-trained", "not measured")
 
-    The whole 95% window interval and every seed's gap must agree: holds when all lie on
-    the claim's side, contradicted when all lie on the other, else unresolved. A side that
-    is not ahead of zero-velocity at its budget has not learned enough for the comparison
-    to mean anything: unresolved, whatever the gap; so is a margin that was not measured.
+
+def verdict(g: dict, kind: str = "beats", *, margin: float = np.nan, paper_margin: float = np.nan,
+            spread: tuple[float, str] | None = None) -> tuple[str, str]:
+    """(verdict, why) of a claim about ``g``, the 256-window gap (worse - better, compare.gap).
+
+    ``kind``: better "beats" worse (or worse "breaks": the same test), the two are
+    "comparable", or worse is "no better" than better. ``margin``: how far the claim's subject
+    (its better side) is ahead of zero-velocity on the same actions and windows;
+    ``paper_margin``: the same with the paper's printed error in place of ours. ``spread``:
+    the seed spread (sd of the gap over seeds) of this family, dataset and budget, and where
+    it was measured, for a row with one seed.
+
+    1. A claim counts only where its subject has learned: a margin under half the paper's
+       (or not positive, where the paper prints none) is "under-trained", never a verdict.
+       The other side may trail zero-velocity: often that is the claim.
+    2. The interval is the 95% window bootstrap, widened to every seed's gap, or with one
+       seed by the spread on each side of the gap.
+    3. "beats" holds when the interval lies above 0 and is contradicted below it;
+       "comparable" holds inside ±BAND, is contradicted when it lies wholly outside; "no
+       better" holds above -BAND and is contradicted below it. Anything else is unresolved.
     """
     if kind not in KINDS:
         raise ValueError(f"unknown kind of claim {kind!r}; known: {', '.join(KINDS)}")
     if not g or not g.get("actions"):
-        return "unresolved", "not measured"
-    if not all(np.isfinite([g["difference"], g["ci_low"], g["ci_high"]])):
+        return "not measured", "nothing here measures it"
+    d = g["difference"]
+    if not all(np.isfinite([d, g["ci_low"], g["ci_high"]])):
         return "unresolved", "errors that are not finite"
-    if any(np.isnan(a) for a in ahead_of_zero_velocity):
-        return "unresolved", "the margin over zero-velocity was not measured"
-    if min(ahead_of_zero_velocity) <= 0:
-        return "unresolved", "a side is not ahead of zero-velocity"
-    lows = [g["ci_low"]] + ([g["seed_min"]] if g["seeds"] > 1 else [])
-    highs = [g["ci_high"]] + ([g["seed_max"]] if g["seeds"] > 1 else [])
-    lo, hi = min(lows), max(highs)
-    band = COMPARABLE
-    if kind == "beats":
+    if np.isnan(margin):
+        return "unresolved", "the subject's margin over zero-velocity was not measured"
+    if np.isfinite(paper_margin) and paper_margin > 0:
+        if margin < paper_margin / 2:
+            return "under-trained", (f"{margin:.3f} ahead of zero-velocity, under half the paper's "
+                                     f"{paper_margin:.3f}")
+    elif margin <= 0:
+        return "under-trained", f"{margin:.3f} ahead of zero-velocity (the paper prints no margin)"
+    lo, hi = g["ci_low"], g["ci_high"]
+    if g["seeds"] > 1:
+        lo, hi, within = min(lo, g["seed_min"]), max(hi, g["seed_max"]), "the seeds disagree"
+    elif spread is not None and np.isfinite(spread[0]):
+        lo, hi = min(lo, d - spread[0]), max(hi, d + spread[0])
+        within = f"one seed, within the seed spread {spread[0]:.3f} ({spread[1]})"
+    else:
+        return "unresolved", "one seed, and no seed spread measured for it"
+    if kind in ("beats", "breaks"):
         holds, against = lo > 0, hi < 0
+        reason = "the window interval contains 0" if g["ci_low"] <= 0 <= g["ci_high"] else within
     elif kind == "comparable":
-        holds, against = -band < lo and hi < band, lo >= band or hi <= -band
+        holds, against = -BAND < lo and hi < BAND, lo >= BAND or hi <= -BAND
+        reason = f"the interval crosses the ±{BAND} band"
     else:  # no better
-        holds, against = lo > -band, hi <= -band
+        holds, against = lo > -BAND, hi <= -BAND
+        reason = f"the interval crosses -{BAND}"
     if holds:
         return "holds", ""
     if against:
         return "contradicted", ""
-    if kind != "beats":
-        return "unresolved", f"the interval or a seed crosses the ±{band} band"
-    if g["ci_low"] > 0 or g["ci_high"] < 0:
-        return "unresolved", "the seeds disagree"
-    return "unresolved", "the window interval contains 0"
+    return "unresolved", reason
+
+
+def readings_disagree(kind: str, decided: str, srnn8_difference: float) -> bool:
+    """Whether the 8-window point reading points against a verdict the 256 windows reached."""
+    d = srnn8_difference
+    if decided not in ("holds", "contradicted") or not np.isfinite(d):
+        return False
+    if kind in ("beats", "breaks"):
+        agrees = d > 0
+    elif kind == "comparable":
+        agrees = abs(d) < BAND
+    else:
+        agrees = d > -BAND
+    return agrees != (decided == "holds")

@@ -314,7 +314,8 @@ def ledger_rows(ctx: Context, evals: dict[str, dict], ours: dict[tuple, dict]) -
             have = any(k[0] == dataset for s in w.sides.values() for k in s)
             why = "" if have else f"{worse} is not trained at T = {t_out} on {dataset} in the {p.name} profile"
             rows.append(compare(claim, table, dataset, metric, b, w, zero, "08", frames=frames,
-                                paper_metric=paper_metric, actions=actions, why=why, kind=kind))
+                                paper_metric=paper_metric, actions=actions, why=why, kind=kind,
+                                real_data=not is_synthetic(ctx.root)))
     return rows
 
 
@@ -345,5 +346,6 @@ def noise_ledger_rows(ctx: Context, noisy: dict[str, dict], skelnet: dict[str, d
                    f"{method} is not trained under noise in the {p.name} profile")
             claim = f"SkelNet {'beats' if kind == 'beats' else 'is comparable with'} {method} under noise {level}"
             rows.append(compare(claim, "Table 4", dataset, f"noise {level}", ours, other, zero, "09",
-                                why=why, kind=kind, paper_note=T4_CMU_NOTE if dataset == "cmu" else ""))
+                                why=why, kind=kind, paper_note=T4_CMU_NOTE if dataset == "cmu" else "",
+                                real_data=not is_synthetic(ctx.root)))
     return rows

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from skelrepro.eval.compare import Side, gap
+from skelrepro.eval.compare import Side, gap, level
 from skelrepro.reporting import claims as ledger
 from skelrepro.reporting import paper as paper_numbers
 from skelrepro.reporting.tables import write_frame
@@ -48,10 +48,11 @@ def paper_gap(table: str, dataset: str, better: str | None, worse: str | None,
 def compare(claim: str, table: str, dataset: str, metric: str, better: Method, worse: Method,
             zero: dict[str, Side], notebook: str, frames=None, paper_metric=None,
             actions: tuple[str, ...] | None = None, why: str = "", kind: str = "beats",
-            paper_note: str = "") -> dict:
+            paper_note: str = "", real_data: bool = True) -> dict:
     """One ledger row for ``dataset`` (and ``actions``, or all): each protocol's sides
     restricted to them. ``why``: the row cannot be measured here (it says why); ``kind``:
-    what the paper claims (compare.KINDS); ``paper_note``: a caveat on the paper's numbers."""
+    what the paper claims (compare.KINDS); ``paper_note``: a caveat on the paper's numbers;
+    ``real_data``: False on the synthetic data, where the paper's numbers mean nothing."""
     pick = lambda s: {k: v for k, v in s.items()  # noqa: E731
                       if k[0] == dataset and (actions is None or k[1] in actions)}
     gaps, ahead = {}, (np.nan, np.nan)
@@ -66,12 +67,31 @@ def compare(claim: str, table: str, dataset: str, metric: str, better: Method, w
     common = sorted({a for _, a in pick(better.sides.get("srnn8", {}))}
                     & {a for _, a in pick(worse.sides.get("srnn8", {}))}) or list(actions or ())
     paper_table = table.lower().replace(" ", "").replace("(", "").replace(")", "")
-    pdiff, over = paper_gap(paper_table, dataset, better.paper, worse.paper, common, paper_metric or metric)
+    pdiff, over = (paper_gap(paper_table, dataset, better.paper, worse.paper, common, paper_metric or metric)
+                   if real_data else (np.nan, ""))
+    margin = np.nan if why or not real_data else paper_margin(paper_table, dataset, better.paper, common, paper_metric or metric,
+                                             {k: v for k, v in zero.get("srnn8", {}).items()
+                                              if k[0] == dataset and k[1] in common}, frames)
     return ledger.row(claim, table, dataset, metric, better.name, worse.name,
                       paper_difference=pdiff, paper_over="; ".join(filter(None, (over, paper_note))),
                       srnn8=gaps.get("srnn8"), win256=gaps.get("win256"),
                       budgets=(better.budget, worse.budget), ahead=ahead, notebook=notebook,
-                      why=why, kind=kind)
+                      why=why, kind=kind, paper_margin=margin)
+
+
+def paper_margin(table: str, dataset: str, method: str | None, actions: list[str],
+                 metric: str | tuple[str, ...], zero_srnn8: Side, frames=None) -> float:
+    """How far the paper's ``method`` is ahead of zero-velocity: zero-velocity's error on the
+    paper's own 8 windows of ``actions`` (it trains nothing: the paper's data give the same)
+    minus the paper's printed error there. NaN where the paper prints no number for one of
+    them."""
+    if method is None or not actions or len(zero_srnn8) != len(actions):
+        return np.nan
+    metrics = (metric,) if isinstance(metric, str) else metric
+    printed = [[paper_numbers.lookup(table, dataset, method, a, m) for m in metrics] for a in actions]
+    if any(v is None for per in printed for v in per):
+        return np.nan
+    return level(zero_srnn8, frames) - float(np.mean([np.mean(per) for per in printed]))
 
 
 def publish(ctx, notebook: str, rows: list[dict]) -> pd.DataFrame:
@@ -85,9 +105,7 @@ def closing(df: pd.DataFrame, notebook: str, elsewhere: str = "") -> str:
     """A notebook's closing cell, as Markdown: its rows, then one sentence each."""
     if df.empty:
         return f"**What held.** Notebook {notebook} measures none of the paper's comparisons. {elsewhere}".strip()
-    c = ledger.counts(df)
-    head = (f"**What held.** Of the paper's comparisons this notebook measures, {c['holds']} hold, "
-            f"{c['contradicted']} are contradicted and {c['unresolved']} are unresolved here "
-            f"(256 windows, 95% window bootstrap, every seed). {elsewhere}").strip()
+    head = (f"**What held.** Of the paper's comparisons this notebook draws, {ledger.counted(df)} "
+            f"(256 windows, 95% window bootstrap, every seed; the rule: docs/claims.md). {elsewhere}").strip()
     return "\n".join([head, "", ledger.markdown_grid(ledger.view(df)), ""]
                      + [f"- {ledger.sentence(r)}" for r in df.itertuples()])

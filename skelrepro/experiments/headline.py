@@ -191,7 +191,7 @@ def ledger_rows(ctx, iteration: int) -> list[dict]:
     better = Method(METHOD, None, budget, sides["SkelNet"])
     worse = Method("w/o branches (ours)", None, budget, sides["w/o branches"])
     return [compare("branches lower the error (long-term eating, Figure 2)", "Figure 2", "h36m",
-                    "MoF25", better, worse, sides["zero"], "02")]
+                    "MoF25", better, worse, sides["zero"], "02", real_data=not is_synthetic(ctx.root))]
 
 
 def training_logs(ctx, runs: list[RunConfig]) -> dict[str, pd.DataFrame]:

@@ -15,6 +15,7 @@ from functools import partial
 import numpy as np
 import pandas as pd
 
+from skelrepro.data.synthetic import is_synthetic
 from skelrepro.eval.compare import side
 from skelrepro.eval.evaluation import evaluate
 from skelrepro.experiments.claims import Method, compare
@@ -225,7 +226,8 @@ def ledger_rows(ctx: Context, evals: dict[str, dict]) -> list[dict]:
     for claim, (better, worse, table) in CLAIMS.items():
         for dataset in (d for d in ("h36m", "cmu") if ctx.avail.get(d)):
             b, w = (Method(OURS[k], paper.get(k, k), _side_budget(ctx, k), sides(k)) for k in (better, worse))
-            rows.append(compare(claim, table, dataset, "MoF10", b, w, zero, "04"))
+            rows.append(compare(claim, table, dataset, "MoF10", b, w, zero, "04",
+                                real_data=not is_synthetic(ctx.root)))
     return rows
 
 

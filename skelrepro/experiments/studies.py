@@ -15,7 +15,8 @@ import numpy as np
 import pandas as pd
 
 from skelrepro.data.parts import get_partition
-from skelrepro.eval.compare import gap, side, verdict
+from skelrepro.data.synthetic import is_synthetic
+from skelrepro.eval.compare import gap, side
 from skelrepro.eval.evaluation import evaluate
 from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
@@ -116,9 +117,8 @@ def paired_difference(better: dict, worse: dict, n_boot: int = 2000, seed: int =
 
 def claims_table(evaluations: dict[str, dict[str, dict]]) -> pd.DataFrame:
     """Each ablation claim of the paper, per dataset and protocol: the difference (worse -
-    better, > 0 = as the paper claims), its 95% window-bootstrap interval and the verdict
-    of compare.verdict on those windows alone (the ledger's rows add the zero-velocity
-    check)."""
+    better, > 0 = as the paper claims) and its 95% window-bootstrap interval. The verdicts
+    are the ledger's (claims_05), under the one rule (compare.verdict)."""
     rows = []
     for claim, (better, worse, datasets) in CLAIMS.items():
         for protocol, by_label in evaluations.items():
@@ -127,15 +127,14 @@ def claims_table(evaluations: dict[str, dict[str, dict]]) -> pd.DataFrame:
                 g = gap(pick(better), pick(worse))
                 rows.append({"claim": claim, "dataset": dataset, "protocol": protocol,
                              "better": better, "worse": worse,
-                             **{k: g[k] for k in ("difference", "ci_low", "ci_high", "actions", "windows")},
-                             "verdict": verdict(g, kind=CLAIM_KINDS.get(claim, "beats"))[0]})
+                             **{k: g[k] for k in ("difference", "ci_low", "ci_high", "actions", "windows")}})
     return pd.DataFrame(rows)
 
 
 def claims_view(claims: pd.DataFrame) -> pd.DataFrame:
     """One row per claim and dataset: srnn8 and win256 side by side."""
-    cell = claims.assign(cell=[f"{d:+.3f} [{lo:+.3f}, {hi:+.3f}] {v}" for d, lo, hi, v in
-                               zip(claims.difference, claims.ci_low, claims.ci_high, claims.verdict)])
+    cell = claims.assign(cell=[f"{d:+.3f} [{lo:+.3f}, {hi:+.3f}]" for d, lo, hi in
+                               zip(claims.difference, claims.ci_low, claims.ci_high)])
     return cell.pivot_table(index=["claim", "dataset"], columns="protocol", values="cell",
                             aggfunc="first", sort=False)
 
@@ -151,7 +150,8 @@ def ledger_rows(ctx: Context, evaluations: dict[str, dict[str, dict]], iteration
     for claim, (better, worse, datasets) in CLAIMS.items():
         for dataset in (d for d in datasets if ctx.avail.get(d)):
             rows.append(compare(claim, "Table 3", dataset, METRIC, method(better), method(worse),
-                                zero, "05", kind=CLAIM_KINDS.get(claim, "beats")))
+                                zero, "05", kind=CLAIM_KINDS.get(claim, "beats"),
+                                real_data=not is_synthetic(ctx.root)))
     return rows
 
 

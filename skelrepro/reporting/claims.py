@@ -12,35 +12,64 @@ import numpy as np
 import pandas as pd
 
 from skelrepro.data.io import DataError
-from skelrepro.eval.compare import COMPARABLE, verdict
+from skelrepro.eval.compare import BAND, KINDS, VERDICTS, readings_disagree, verdict
 
 COLUMNS = ["claim", "kind", "table", "dataset", "metric", "better", "worse", "paper_difference", "paper_over",
            "ours_8", "ours_256", "ci_low", "ci_high", "seeds", "seed_sd", "seed_min", "seed_max",
-           "budget_better", "budget_worse", "better_ahead_of_zv", "worse_ahead_of_zv", "actions",
-           "verdict", "why", "notebook"]
-VERDICTS = ("holds", "contradicted", "unresolved")
+           "budget_better", "budget_worse", "better_ahead_of_zv", "worse_ahead_of_zv", "paper_margin",
+           "seed_spread", "spread_source", "actions", "verdict", "why", "readings_disagree", "notebook"]
 README_BEGIN, README_END = "<!-- claims:begin -->", "<!-- claims:end -->"
+
+
+CATALOGUE = Path(__file__).with_name("claims_catalogue.csv")
+CATALOGUE_COLUMNS = ["id", "section", "quote", "kind", "dataset", "metric", "side_a", "side_b",
+                     "condition", "paper_a", "paper_b", "note"]
+
+
+def catalogue(path: str | Path = CATALOGUE) -> pd.DataFrame:
+    """Every comparison the paper draws (docs/claims.md), checked as it is read."""
+    path = Path(path)
+    df = pd.read_csv(path, keep_default_na=False, dtype=str)
+    problems = []
+    if list(df.columns) != CATALOGUE_COLUMNS:
+        problems.append(f"columns {list(df.columns)}, expected {CATALOGUE_COLUMNS}")
+    else:
+        if not df["id"].is_unique:
+            problems.append(f"repeated ids {sorted(df.id[df.id.duplicated()])}")
+        if bad := sorted(set(df["kind"]) - set(KINDS)):
+            problems.append(f"kinds {bad} (known: {', '.join(KINDS)})")
+        if bad := sorted(set(df["dataset"]) - {"h36m", "cmu", "both"}):
+            problems.append(f"datasets {bad}")
+    if problems:
+        raise DataError(f"{path}: " + "; ".join(problems))
+    return df
 
 
 def row(claim: str, table: str, dataset: str, metric: str, better: str, worse: str, *,
         paper_difference: float, paper_over: str, srnn8: dict | None, win256: dict | None,
         budgets: tuple[str, str], ahead: tuple[float, float], notebook: str, why: str = "",
-        kind: str = "beats") -> dict:
-    """One ledger row. ``srnn8``/``win256``: compare.gap on each protocol (None: not
-    measured); ``ahead``: how far each side is ahead of zero-velocity on 256 windows
-    (zero-velocity's error minus the side's); ``why``: forces an unresolved verdict (a side
-    this profile does not train); ``kind``: what the paper claims (compare.KINDS)."""
+        kind: str = "beats", paper_margin: float = np.nan, spread: tuple[float, str] | None = None) -> dict:
+    """One ledger row, its verdict by compare.verdict. ``srnn8``/``win256``: compare.gap on
+    each protocol (None: not measured); ``ahead``: how far each side is ahead of
+    zero-velocity on 256 windows (zero-velocity's error minus the side's); ``paper_margin``:
+    the better side's margin with the paper's error; ``spread``: the seed spread a one-seed
+    row is weighed against, and its source; ``why``: the row cannot be measured here (it
+    says why); ``kind``: what the paper claims (compare.KINDS)."""
     g = win256 or {}
-    v, reason = ("unresolved", why) if why else verdict(g, ahead, kind)
+    v, reason = ("not measured", why) if why else verdict(g, kind, margin=ahead[0], paper_margin=paper_margin,
+                                                          spread=spread)
+    d8 = (srnn8 or {}).get("difference", np.nan)
     return dict(claim=claim, kind=kind, table=table, dataset=dataset, metric=metric, better=better, worse=worse,
                 paper_difference=paper_difference, paper_over=paper_over,
-                ours_8=(srnn8 or {}).get("difference", np.nan), ours_256=g.get("difference", np.nan),
+                ours_8=d8, ours_256=g.get("difference", np.nan),
                 ci_low=g.get("ci_low", np.nan), ci_high=g.get("ci_high", np.nan),
                 seeds=g.get("seeds", 0), seed_sd=g.get("seed_sd", np.nan),
                 seed_min=g.get("seed_min", np.nan), seed_max=g.get("seed_max", np.nan),
                 budget_better=budgets[0], budget_worse=budgets[1],
-                better_ahead_of_zv=ahead[0], worse_ahead_of_zv=ahead[1],
-                actions=g.get("actions", 0), verdict=v, why=reason, notebook=notebook)
+                better_ahead_of_zv=ahead[0], worse_ahead_of_zv=ahead[1], paper_margin=paper_margin,
+                seed_spread=spread[0] if spread else np.nan, spread_source=spread[1] if spread else "",
+                actions=g.get("actions", 0), verdict=v, why=reason,
+                readings_disagree=readings_disagree(kind, v, d8), notebook=notebook)
 
 
 def frame(rows: list[dict]) -> pd.DataFrame:
@@ -81,6 +110,7 @@ def gather(out_dir: str | Path) -> pd.DataFrame:
         return frame([])
     df = pd.concat(frames, ignore_index=True)
     df["why"] = df["why"].fillna("")
+    df["spread_source"] = df["spread_source"].fillna("")
     return df[COLUMNS]
 
 
@@ -88,18 +118,28 @@ def counts(ledger: pd.DataFrame) -> dict[str, int]:
     return {v: int((ledger["verdict"] == v).sum()) for v in VERDICTS}
 
 
+def counted(ledger: pd.DataFrame) -> str:
+    """The verdict counts in words: "3 hold, 1 is contradicted, 0 are unresolved, ..."."""
+    c = counts(ledger)
+    verb = lambda n: "is" if n == 1 else "are"  # noqa: E731
+    return (f"{c['holds']} {'holds' if c['holds'] == 1 else 'hold'}, {c['contradicted']} {verb(c['contradicted'])} "
+            f"contradicted, {c['unresolved']} {verb(c['unresolved'])} unresolved, {c['under-trained']} "
+            f"{verb(c['under-trained'])} under-trained at this budget and {c['not measured']} "
+            f"{verb(c['not measured'])} not measured")
+
+
 def view(ledger: pd.DataFrame) -> pd.DataFrame:
     """The ledger for reading: signed differences to 3 decimals (the paper's too: an average
     of its 2-decimal numbers has a third), the budgets and zero-velocity margins kept."""
     out = ledger.copy()
-    for col in ("paper_difference", "ours_8", "better_ahead_of_zv", "worse_ahead_of_zv"):
+    for col in ("paper_difference", "ours_8", "better_ahead_of_zv", "worse_ahead_of_zv", "paper_margin"):
         out[col] = [_num(v) for v in out[col]]
     out["seed_sd"] = [_num(v, ".3f") for v in out["seed_sd"]]
     out["256 windows [95%]"] = [f"{_num(d)} [{_num(lo)}, {_num(hi)}]" for d, lo, hi in
                                zip(out.ours_256, out.ci_low, out.ci_high)]
     keep = ["claim", "kind", "table", "dataset", "better", "worse", "paper_difference", "ours_8",
             "256 windows [95%]", "seed_sd", "budget_better", "budget_worse", "better_ahead_of_zv",
-            "worse_ahead_of_zv", "verdict", "why"]
+            "paper_margin", "worse_ahead_of_zv", "verdict", "why"]
     return out[keep]
 
 
@@ -111,30 +151,27 @@ def markdown_grid(df: pd.DataFrame) -> str:
 
 
 def to_markdown(ledger: pd.DataFrame) -> str:
-    c = counts(ledger)
     lines = ["# The claims ledger", "",
-             f"{len(ledger)} comparisons the paper draws: {c['holds']} hold, {c['contradicted']} "
-             f"are contradicted, {c['unresolved']} are unresolved here.", "",
+             f"{len(ledger)} comparisons the paper draws: {counted(ledger)}.", "",
              "Differences are worse minus better in mean Euler error (radians) over the horizon, "
              "averaged over the actions both sides have (> 0: the paper's order). The paper's "
              "difference is over the same actions where it prints per-action numbers, else over "
-             "its printed all-action averages. A claim that one method beats another holds when "
-             "the 95% window-bootstrap interval on 256 windows lies above 0 and so does every "
-             f"seed's difference, and is contradicted when they all lie below; a claim that two "
-             f"are comparable holds when they all lie within ±{COMPARABLE} rad; 'no better' "
-             f"when they all lie above -{COMPARABLE}. A side that is not ahead of zero-velocity at "
-             "its budget leaves the row unresolved.", ""]
+             "its printed all-action averages. The rule (docs/claims.md): a claim counts only "
+             "where its better side is ahead of zero-velocity by at least half the paper's margin "
+             "(else: under-trained at this budget). Then 'beats' holds when the 95% "
+             "window-bootstrap interval on 256 windows, widened to every seed's difference (one "
+             "seed: by the measured seed spread), lies above 0, and is contradicted below; "
+             f"'comparable' holds inside ±{BAND} rad, the paper's printed precision; 'no better' "
+             f"above -{BAND}.", ""]
     lines += [markdown_grid(view(ledger)), "", "In words:", ""] + [f"- {sentence(r)}" for r in ledger.itertuples()]
     return "\n".join(lines) + "\n"
 
 
 def glance(ledger: pd.DataFrame) -> str:
     """The README's block: the verdict counts, then one line per claim (its datasets)."""
-    c = counts(ledger)
     lines = [README_BEGIN, "",
              f"{len(ledger)} comparisons the paper draws, checked on 256 test windows and across "
-             f"seeds: **{c['holds']} hold, {c['contradicted']} contradicted, {c['unresolved']} "
-             "unresolved** ([`results/tables/claims.md`](results/tables/claims.md)).", "",
+             f"seeds: **{counted(ledger)}** ([`results/tables/claims.md`](results/tables/claims.md)).", "",
              "| claim | table | verdict per dataset |", "|---|---|---|"]
     for (claim, table), grp in ledger.groupby(["claim", "table"], sort=False):
         per = ", ".join(f"{r.dataset}: {r.verdict}" + (f" ({r.why})" if r.why else "") for r in grp.itertuples())
