@@ -128,6 +128,25 @@ def ctx(synthetic_root, tmp_path, monkeypatch):
     return context("smoke", str(synthetic_root), out_dir=str(tmp_path / "out"), jobs=1)
 
 
+def test_a_batch_of_plain_runs_is_one_per_worker_and_a_stack_is_whole(ctx):
+    """SkelNet's runs of one shape stack into one batch; a C-RNN batch holds one run per
+    worker, so each C-RNN record is written when its run is done."""
+    contents = contents_for(ctx, ("skeltnet",))
+    queue = fill_module.units(ctx, contents, {})
+    tier = lambda u: fill_module.tier(u.record[-1])  # noqa: E731
+    families = lambda bs: [{c.run.family for c in b.record} for b in bs]  # noqa: E731
+    crnn = [u for u in queue if u.record[0].run.family == "crnn"]
+    assert len(crnn) > 2
+    for width in (1, 2):
+        out = fill_module.batches(queue, tier, width)
+        assert sum(len(b.record) for b in out) == len(queue)
+        plain = [b for b, f in zip(out, families(out)) if f == {"crnn"}]
+        assert max(len(b.record) for b in plain) == width and len(plain) >= -(-len(crnn) // width)
+        assert width > 1 or len(plain) == len(crnn)
+    stacks = [b for b, f in zip(out, families(out)) if f == {"skelnet"}]
+    assert any(len(b.record) > 2 for b in stacks)
+
+
 @pytest.fixture(scope="module")
 def filled(synthetic_root, tmp_path_factory):
     """SMALL's records, filled once for the module's slow tests (its own cache and store)."""

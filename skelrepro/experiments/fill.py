@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from skelrepro.experiments.cost import Speeds, done_iterations, load_speeds
 from skelrepro.experiments.plan import TABLES
 from skelrepro.experiments.records import Contents, contents_for, make_record, store_for
+from skelrepro.models.registry import get_family
 from skelrepro.training.checkpoints import run_lock
 from skelrepro.training.executors import LocalPool
 from skelrepro.training.runs import RunConfig, snapshot_path
@@ -94,22 +95,27 @@ def units(ctx, contents: dict[RunConfig, Contents], held: dict[str, int]) -> lis
     return out
 
 
-def batches(queue: list[Unit], tier=lambda unit: 0) -> list[Unit]:
+def batches(queue: list[Unit], tier=lambda unit: 0, width: int | None = None) -> list[Unit]:
     """Units of one signature and one ``tier`` (their place in FILL_ORDER) merged into one
-    batch, at the place of the first: SkelNet stacks them, the workers share them. A unit
-    without a signature (a chain) stays on its own, after what it reads."""
+    batch, at the place of the first. SkelNet stacks a whole batch. Other families' batches
+    hold at most ``width`` runs (one per worker), so that each run's record is written as
+    soon as its worker is free, not when the last of many finishes. A unit without a
+    signature (a chain) stays on its own, after what it reads."""
     out: list[Unit] = []
     open_batches: dict[tuple, Unit] = {}
     for unit in queue:
         sig = unit.signature()
         key = (tier(unit), sig)
         if sig is not None and key in open_batches:
-            open_batches[key].train += unit.train
-            open_batches[key].record += unit.record
+            batch = open_batches[key]
+            batch.train += unit.train
+            batch.record += unit.record
+            if not get_family(sig[0]).stacked and width is not None and len(batch.record) >= width:
+                del open_batches[key]
             continue
         batch = Unit(list(unit.train), list(unit.record))
         out.append(batch)
-        if sig is not None:
+        if sig is not None and (get_family(sig[0]).stacked or width is None or width > 1):
             open_batches[key] = batch
     return out
 
@@ -167,7 +173,7 @@ def fill(ctx, hours: float | None, tables: tuple[str, ...] = TABLES, executor=No
     store, speeds, did = store_for(ctx), load_speeds(), ctx.data_id
     contents = contents_for(ctx, tables)
     report = FillReport()
-    queue = batches(units(ctx, contents, store.trained_to()), lambda u: tier(u.record[-1]))
+    queue = batches(units(ctx, contents, store.trained_to()), lambda u: tier(u.record[-1]), executor.workers())
     log(f"{ctx.profile.name}: {len(contents)} records planned, {len(store.keys())} held; "
         f"{sum(len(u.record) for u in queue)} to make" + (f" in {hours:g} h" if hours is not None else ""))
     deferred: list[Unit] = []  # units another ``train --hours`` holds: their turn comes last
