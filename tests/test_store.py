@@ -147,6 +147,25 @@ def test_a_batch_of_plain_runs_is_one_per_worker_and_a_stack_is_whole(ctx):
     assert any(len(b.record) > 2 for b in stacks)
 
 
+def test_a_skelnet_batch_is_taken_one_stack_at_a_time(ctx, monkeypatch):
+    """A batch that trains as several stacks is cut after the first, so that each stack's
+    records are written when it is done."""
+    from skelrepro.training import scheduler
+    monkeypatch.setattr(scheduler, "MAX_STACK_PARAMETERS", 1_000_000)  # a few SkelNets a stack
+    contents = contents_for(ctx, ("skelnet",))
+    queue = fill_module.batches(fill_module.units(ctx, contents, {}), lambda u: fill_module.tier(u.record[-1]))
+    batch = max(queue, key=lambda u: len(u.record))
+    runs = [r for r, _, _ in batch.train]
+    assert len(scheduler.plan_groups(runs, 1)) > 2
+    stacks = [set(g) for g in scheduler.plan_groups(runs, 1)]
+    head, rest = fill_module.first_stacks(batch, ctx.data_id, 1)
+    assert {r for r, _, _ in head.train} == stacks[0]
+    assert [c.run for c in head.record] == [r for r, _, _ in head.train]
+    assert sorted(c.run.key(ctx.data_id) for c in head.record + rest.record) == sorted(r.key(ctx.data_id) for r in runs)
+    two, _ = fill_module.first_stacks(batch, ctx.data_id, 2)  # two workers: two stacks at once
+    assert {r for r, _, _ in two.train} == stacks[0] | stacks[1]
+
+
 @pytest.fixture(scope="module")
 def filled(synthetic_root, tmp_path_factory):
     """SMALL's records, filled once for the module's slow tests (its own cache and store)."""

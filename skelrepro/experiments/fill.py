@@ -25,7 +25,7 @@ from skelrepro.models.registry import get_family
 from skelrepro.training.checkpoints import run_lock
 from skelrepro.training.executors import LocalPool
 from skelrepro.training.runs import RunConfig, snapshot_path
-from skelrepro.training.scheduler import train_runs
+from skelrepro.training.scheduler import plan_groups, train_runs
 
 # What readers miss first: notebook 04's and 08's runs (their tables are the stale ones),
 # then the rest in the notebooks' order.
@@ -133,6 +133,23 @@ def seconds_left(unit: Unit, did: str, speeds: Speeds, workers: int,
     return wall, core
 
 
+def first_stacks(unit: Unit, did: str, workers: int) -> tuple[Unit, Unit | None]:
+    """A SkelNet batch's first ``workers`` stacks (as its training would stack them) and the
+    rest: each stack's records are then written when that stack is done, not when the last
+    of several is."""
+    runs = [run for run, _, _ in unit.train]
+    if len(runs) != len(unit.record) or len(runs) == 1 or not get_family(runs[0].family).stacked:
+        return unit, None
+    target = unit.train[0][1]
+    groups = plan_groups(runs, 1, {r: done_iterations(r, target, did) for r in runs})
+    head = {r for g in groups[:workers] for r in g}
+    if len(head) == len(runs):
+        return unit, None
+    pick = lambda keep: Unit([t for t in unit.train if (t[0] in head) == keep],  # noqa: E731
+                             [c for c in unit.record if (c.run in head) == keep])
+    return pick(True), pick(False)
+
+
 def split_to_fit(unit: Unit, did: str, speeds: Speeds, workers: int, left: float) -> tuple[Unit, Unit | None]:
     """The longest head of a batch whose training fits in ``left`` seconds, and the rest."""
     if len(unit.train) != len(unit.record) or len(unit.train) == 1:
@@ -191,10 +208,10 @@ def fill(ctx, hours: float | None, tables: tuple[str, ...] = TABLES, executor=No
                     unit = _without_records(unit, store, did)
                     if not unit.record:  # made meanwhile by another process
                         continue
+                    unit, others = first_stacks(unit, did, executor.workers())
                     left = end - time.monotonic()
                     unit, rest = split_to_fit(unit, did, speeds, executor.workers(), left)
-                    if rest is not None:
-                        queue.insert(0, rest)
+                    queue[:0] = [u for u in (rest, others) if u is not None]
                     wall, _ = seconds_left(unit, did, speeds, executor.workers())
                     if wall + EVAL_MARGIN_S > left:
                         report.skipped += [c.run.label() for c in unit.record]
