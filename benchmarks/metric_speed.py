@@ -1,6 +1,7 @@
-"""Speed of the Euler-angle metric: every evaluable action, 8 windows, 25 frames; and of
+"""Speed of the Euler-angle metric: every evaluable action, 8 windows, 25 frames; of
 Rodrigues' formula, the library's entry-by-entry form against the matrix form it replaced
-(I + sin K + (1 - cos) K @ K), side by side on the same exp-maps.
+(I + sin K + (1 - cos) K @ K); and of the exp-map to Euler conversion, the five matrix
+entries it reads against the whole matrix; each pair side by side on the same exp-maps.
 
     python benchmarks/metric_speed.py --data ../shared/data
 """
@@ -11,7 +12,8 @@ import time
 
 import numpy as np
 
-from skelrepro.eval.metrics import FLOAT32_EPS, euler_errors, expmap_to_rotmat
+from skelrepro.eval.metrics import (FLOAT32_EPS, euler_errors, expmap_to_euler_angles, expmap_to_rotmat,
+                                    rotmat_to_euler)
 from skelrepro.eval.protocol import SOURCE_LEN, test_windows, window_frames
 from skelrepro.experiments import evaldata as ex
 from skelrepro.models.zero_velocity import zero_velocity
@@ -41,6 +43,23 @@ def rodrigues(repeat: int) -> None:
           f"{med['library']:.0f} ms ({med['matrix form'] / med['library']:.2f}x); max |difference| {diff:.1e}")
 
 
+def conversion(repeat: int) -> None:
+    r = np.random.default_rng(0).normal(size=(256, 75, 33, 3))
+    cases = {"whole matrix": lambda: rotmat_to_euler(expmap_to_rotmat(r)),
+             "five entries": lambda: expmap_to_euler_angles(r)}
+    samples = {name: [] for name in cases}
+    for _ in range(repeat):
+        for name, fn in cases.items():
+            start = time.perf_counter()
+            fn()
+            samples[name].append(time.perf_counter() - start)
+    med = {k: np.median(v) * 1000 for k, v in samples.items()}
+    same = np.array_equal(cases["whole matrix"](), cases["five entries"]())
+    print(f"exp-map to Euler, 256 x 75 x 33: whole matrix {med['whole matrix']:.0f} ms, five entries "
+          f"{med['five entries']:.0f} ms ({med['whole matrix'] / med['five entries']:.2f}x); "
+          f"bit-identical: {same}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--data", required=True)
@@ -62,6 +81,7 @@ def main() -> None:
     print(f"{len(cases)} actions x 8 windows x 25 frames: median {np.median(times) * 1000:.1f} ms "
           f"for all of them ({np.median(times) * 1000 / len(cases):.2f} ms per action)")
     rodrigues(max(3, args.repeat // 4))
+    conversion(max(3, args.repeat // 4))
 
 
 if __name__ == "__main__":

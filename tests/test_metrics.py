@@ -6,6 +6,7 @@ from scipy.spatial.transform import Rotation
 from skelrepro.data.dataset import load
 from skelrepro.data.specs import CMU, H36M
 from skelrepro.eval.evaluation import evaluate
+from skelrepro.eval import metrics
 from skelrepro.eval.metrics import (euler_errors, expmap_to_euler, expmap_to_rotmat,
                                     rotmat_to_euler, summarize, table_aggregate)
 from skelrepro.models.zero_velocity import zero_velocity
@@ -39,6 +40,15 @@ def test_gimbal_cases_follow_the_reference(sign):
     assert e.tolist() == [0.0 if sign > 0 else np.pi, -sign * np.pi / 2, 0.0]
     nearly = Rotation.from_euler("ZYX", [0.3, -sign * (np.pi / 2 - 1e-7), 0.2]).as_matrix().T
     assert abs(abs(rotmat_to_euler(nearly[None])[0, 1]) - np.pi / 2) < 1e-6  # regular branch
+
+
+@pytest.mark.parametrize("eps_mode", ["add", "max"])
+def test_the_five_entry_conversion_is_the_matrix_routes_bit_for_bit(eps_mode):
+    r = np.concatenate([rng.normal(0, 1.5, (4000, 3)), np.zeros((3, 3)), [[0.0, np.pi / 2, 0.0]],
+                        rng.normal(0, 1e-9, (5, 3))])
+    got = metrics.expmap_to_euler_angles(r, eps_mode)
+    assert np.array_equal(got, rotmat_to_euler(expmap_to_rotmat(r, eps_mode)), equal_nan=True)
+    assert not np.array_equal(got, metrics.expmap_to_euler_angles(r * 1.001, eps_mode))
 
 
 def _reference_errors(pred, gt):

@@ -22,6 +22,14 @@ def horizon_frame(ms: int) -> int:
     return ms // 40 - 1
 
 
+def _rodrigues(r: np.ndarray, eps_mode: str) -> tuple[np.ndarray, ...]:
+    """The unit axis (ax, ay, az), sin(theta) and 1 - cos(theta) of exp-maps (..., 3)."""
+    theta = np.sqrt((r * r).sum(axis=-1))
+    denom = theta + FLOAT32_EPS if eps_mode == "add" else np.maximum(theta, FLOAT32_EPS)
+    ax, ay, az = np.moveaxis(r, -1, 0) / denom
+    return ax, ay, az, np.sin(theta), 1.0 - np.cos(theta)
+
+
 def expmap_to_rotmat(r: np.ndarray, eps_mode: str = "add") -> np.ndarray:
     """Rodrigues' formula: (..., 3) exp-maps -> (..., 3, 3) rotation matrices,
     R = I + sin(theta) K + (1 - cos(theta)) K^2 with K the cross-product matrix of the axis,
@@ -30,10 +38,7 @@ def expmap_to_rotmat(r: np.ndarray, eps_mode: str = "add") -> np.ndarray:
 
     ``eps_mode`` "add" divides by theta + eps (Martinez); "max" by max(theta, eps) (CSS).
     """
-    theta = np.sqrt((r * r).sum(axis=-1))
-    denom = theta + FLOAT32_EPS if eps_mode == "add" else np.maximum(theta, FLOAT32_EPS)
-    ax, ay, az = np.moveaxis(r, -1, 0) / denom
-    s, c = np.sin(theta), 1.0 - np.cos(theta)
+    ax, ay, az, s, c = _rodrigues(r, eps_mode)
     xy, xz, yz = c * (ax * ay), c * (ax * az), c * (ay * az)
     sx, sy, sz = s * ax, s * ay, s * az
     out = np.empty(r.shape[:-1] + (3, 3))
@@ -51,20 +56,32 @@ def expmap_to_rotmat(r: np.ndarray, eps_mode: str = "add") -> np.ndarray:
 
 def rotmat_to_euler(rot: np.ndarray) -> np.ndarray:
     """SRNN's RotMat2Euler: (..., 3, 3) -> (..., 3), gimbal cases by exact equality."""
-    r02 = rot[..., 0, 2]
+    return _euler(rot[..., 0, 0], rot[..., 0, 1], rot[..., 0, 2], rot[..., 1, 2], rot[..., 2, 2])
+
+
+def _euler(r00, r01, r02, r12, r22) -> np.ndarray:
+    """RotMat2Euler from the five entries it reads."""
     pos_gimbal = r02 == 1.0
     neg_gimbal = r02 == -1.0
     regular = ~(pos_gimbal | neg_gimbal)
     with np.errstate(divide="ignore", invalid="ignore"):
         e2 = -np.arcsin(np.clip(r02, -1.0, 1.0))
         c2 = np.cos(e2)
-        e1 = np.arctan2(rot[..., 1, 2] / c2, rot[..., 2, 2] / c2)
-        e3 = np.arctan2(rot[..., 0, 1] / c2, rot[..., 0, 0] / c2)
-    delta = np.arctan2(rot[..., 0, 1], rot[..., 0, 2])
+        e1 = np.arctan2(r12 / c2, r22 / c2)
+        e3 = np.arctan2(r01 / c2, r00 / c2)
+    delta = np.arctan2(r01, r02)
     e1 = np.where(regular, e1, delta)  # E1 = delta -/+ E3 with E3 = 0 in both gimbal cases
     e2 = np.where(regular, e2, np.where(neg_gimbal, np.pi / 2, -np.pi / 2))
     e3 = np.where(regular, e3, 0.0)
     return np.stack([e1, e2, e3], axis=-1)
+
+
+def expmap_to_euler_angles(r: np.ndarray, eps_mode: str = "add") -> np.ndarray:
+    """rotmat_to_euler(expmap_to_rotmat(r)), bit for bit, computing only the five entries
+    of the matrix that the conversion reads."""
+    ax, ay, az, s, c = _rodrigues(r, eps_mode)
+    return _euler(1.0 - c * (ay * ay + az * az), c * (ax * ay) - s * az, c * (ax * az) + s * ay,
+                  c * (ay * az) - s * ax, 1.0 - c * (ax * ax + ay * ay))
 
 
 def expmap_to_euler(x: np.ndarray, spec: EulerSpec) -> np.ndarray:
@@ -73,7 +90,7 @@ def expmap_to_euler(x: np.ndarray, spec: EulerSpec) -> np.ndarray:
     start = spec.first_triplet
     n = (out.shape[-1] - start) // 3
     trip = out[..., start : start + 3 * n].reshape(out.shape[:-1] + (n, 3))
-    euler = rotmat_to_euler(expmap_to_rotmat(trip, spec.rodrigues_eps))
+    euler = expmap_to_euler_angles(trip, spec.rodrigues_eps)
     out[..., start : start + 3 * n] = euler.reshape(out.shape[:-1] + (3 * n,))
     return out
 
