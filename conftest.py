@@ -2,7 +2,7 @@
 
 It never reads the user's run cache: SKELREPRO_CACHE points at a fresh temporary folder
 for the whole session (the notebooks' kernels and the runner's inherit it), and the smoke
-results store is emptied, so a warm cache cannot hide a cold-start failure. Tiers: ``pytest -m "not slow and not notebook"``
+profile's output is emptied, so a warm cache cannot hide a cold-start failure. Tiers: ``pytest -m "not slow and not notebook"``
 is the unit tier (about two minutes); CI runs everything.
 """
 from __future__ import annotations
@@ -15,10 +15,11 @@ import pytest
 
 _CACHE = tempfile.mkdtemp(prefix="skelrepro-test-cache-")
 os.environ["SKELREPRO_CACHE"] = _CACHE
-# the smoke profile's results store (build/smoke/store) starts empty too: a record left by
-# an earlier run would hide what a cold start does
-shutil.rmtree(os.path.join(os.path.dirname(os.path.abspath(__file__)), "build", "smoke", "store"),
-              ignore_errors=True)
+# the smoke profile's output (build/smoke: its store, tables, figures) starts empty too: a
+# record or table left by an earlier run would hide what a cold start does. The first
+# process empties it, before any worker (pytest-xdist) starts.
+if "PYTEST_XDIST_WORKER" not in os.environ:
+    shutil.rmtree(os.path.join(os.path.dirname(os.path.abspath(__file__)), "build", "smoke"), ignore_errors=True)
 
 
 def pytest_sessionfinish(session, exitstatus):
@@ -26,7 +27,9 @@ def pytest_sessionfinish(session, exitstatus):
 
 
 def pytest_collection_modifyitems(config, items):
-    """Every notebook cell nbval collects is of the ``notebook`` tier."""
+    """Every notebook cell nbval collects is of the ``notebook`` tier, and all of them run on
+    one worker, in order (06 reads every other notebook's tables)."""
     for item in items:
         if item.path.suffix == ".ipynb":
             item.add_marker(pytest.mark.notebook)
+            item.add_marker(pytest.mark.xdist_group("notebooks"))

@@ -64,13 +64,16 @@ def test_a_dask_cluster_trains_the_plan_to_the_local_pools_bytes(cluster, synthe
     assert _tables(local, synthetic_root, monkeypatch) == _tables(dask, synthetic_root, monkeypatch)
 
 
+KILLED_RUN = 150  # iterations: the kill comes after the second checkpoint (40), well before the end
+
+
 def test_a_worker_killed_mid_run_loses_no_work(cluster, synthetic_root, tmp_path):
     """A stacked group of two runs (one task); its worker is killed after a checkpoint: the
     task moves to the other worker and both runs end with the uninterrupted runs' weights."""
     did = data_id(synthetic_root)
     runs = [RunConfig("h36m", a, 10, variant="long_prior") for a in ("smoking", "walking")]
     whole, killed = tmp_path / "whole", tmp_path / "killed"
-    train_runs(runs, synthetic_root, did, 300, cache=whole, progress=False, checkpoint_every=20)
+    train_runs(runs, synthetic_root, did, KILLED_RUN, cache=whole, progress=False, checkpoint_every=20)
     with distributed.Client(cluster.scheduler_address) as client:
         pids = client.run(os.getpid)
         errors = []
@@ -85,16 +88,16 @@ def test_a_worker_killed_mid_run_loses_no_work(cluster, synthetic_root, tmp_path
         os.kill(pids[held], signal.SIGKILL)
         trainer.join(180)
     assert not errors and not trainer.is_alive()
-    assert 40 <= at_kill < 300
+    assert 40 <= at_kill < KILLED_RUN
     for run in runs:
         assert not checkpoint_path(run, did, killed).with_suffix(".pt.damaged").exists()
-        a, b = (torch.load(snapshot_path(run, did, 300, c))["state"] for c in (whole, killed))
+        a, b = (torch.load(snapshot_path(run, did, KILLED_RUN, c))["state"] for c in (whole, killed))
         assert all(torch.equal(a[k], b[k]) for k in a), run.label()
 
 
 def _train_catching(errors, runs, root, did, cache, cluster):
     try:
-        train_runs(runs, root, did, 300, cache=cache, progress=False, checkpoint_every=20,
+        train_runs(runs, root, did, KILLED_RUN, cache=cache, progress=False, checkpoint_every=20,
                    executor=DaskCluster(cluster.scheduler_address))
     except Exception as exc:  # surfaces in the test's assertion
         errors.append(exc)
