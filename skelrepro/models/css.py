@@ -127,7 +127,8 @@ class Encoder(nn.Module):
 
     def forward(self, x: torch.Tensor, generator: torch.Generator | None,
                 masks: list[torch.Tensor] | None = None) -> torch.Tensor:
-        """``masks``: drawn beforehand (``masks``) where one pass stands for several."""
+        """``masks``: drawn beforehand by ``masks()`` where one pass stands for several
+        (else each layer draws its own)."""
         # channels last (TF's NHWC): ~1.6x faster convolutions on CPU, and a free flatten
         h = x[:, None].contiguous(memory_format=torch.channels_last)  # (B, 1, T, D)
         for i, (conv, pad, p) in enumerate(zip(self.convs, self.pads, DROPOUT)):
@@ -229,8 +230,8 @@ class CSS(Forecaster):
                generator: torch.Generator | None) -> tuple[torch.Tensor, torch.Tensor]:
         """One generator update: reconstruction MSE plus the non-saturating GAN term. The
         discriminator's weights take no gradient from it (its optimizer does not step here),
-        so its backward computes only what reaches the prediction: the same gradients, a
-        sixth fewer operations."""
+        so its backward computes only what reaches the prediction: the same gradients, about
+        6% fewer operations an iteration."""
         s = self.config.observed
         predicted = self.rollout(window[:, :s], window.shape[1] - s, window[:, s:], generator)
         rec = F.mse_loss(predicted, window[:, s:])
