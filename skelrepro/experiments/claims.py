@@ -31,11 +31,7 @@ def paper_gap(table: str, dataset: str, better: str | None, worse: str | None,
     metrics (Table 2's horizons) is averaged."""
     if better is None or worse is None:
         return np.nan, ""
-    metrics = (metric,) if isinstance(metric, str) else metric
-
-    def look(method, action):
-        values = [paper_numbers.lookup(table, dataset, method, action, m) for m in metrics]
-        return None if any(v is None for v in values) else float(np.mean(values))
+    look = lambda method, action: _printed(table, dataset, method, action, metric)  # noqa: E731
     pairs = [(look(better, a), look(worse, a)) for a in actions]
     if actions and all(b is not None and w is not None for b, w in pairs):
         return float(np.mean([w - b for b, w in pairs])), f"our {len(actions)} actions"
@@ -87,11 +83,18 @@ def paper_margin(table: str, dataset: str, method: str | None, actions: list[str
     them."""
     if method is None or not actions or len(zero_srnn8) != len(actions):
         return np.nan
-    metrics = (metric,) if isinstance(metric, str) else metric
-    printed = [[paper_numbers.lookup(table, dataset, method, a, m) for m in metrics] for a in actions]
-    if any(v is None for per in printed for v in per):
+    printed = [_printed(table, dataset, method, a, metric) for a in actions]
+    if any(v is None for v in printed):
         return np.nan
-    return level(zero_srnn8, frames) - float(np.mean([np.mean(per) for per in printed]))
+    return level(zero_srnn8, frames) - float(np.mean(printed))
+
+
+def _printed(table: str, dataset: str, method: str, action: str, metric: str | tuple[str, ...]) -> float | None:
+    """The paper's number for ``method`` on ``action`` (a tuple of metrics: their mean);
+    None where it prints none."""
+    values = [paper_numbers.lookup(table, dataset, method, action, m)
+              for m in ((metric,) if isinstance(metric, str) else metric)]
+    return None if any(v is None for v in values) else float(np.mean(values))
 
 
 def publish(ctx, notebook: str, rows: list[dict]) -> pd.DataFrame:
