@@ -15,6 +15,7 @@ from skelrepro.experiments.cost import cost_table, load_speeds
 from skelrepro.experiments.fill import fill
 from skelrepro.experiments.plan import JOBS, TABLES
 from skelrepro.experiments.records import store_for
+from skelrepro.experiments.reference import REWRITE
 from skelrepro.reporting.provenance import display_path
 from skelrepro.store.record import StoreError, read_record
 from skelrepro.training.executors import executor
@@ -40,21 +41,31 @@ def print_plan(ctx, tables: list[str], fmt: str) -> None:
 
 
 def check_store(root: Path) -> int:
-    """Every record under ``root`` (one folder per profile) read back and checked."""
+    """Every record under ``root`` (one folder per profile), and every reference file beside
+    them (experiments/reference.py), read back and checked."""
     paths = sorted(root.glob("*/*.npz"))
+    references = sorted(root.glob("*/reference/*/*.npz"))
     bad = []
     for path in paths:
         try:
             read_record(path, path.stem)
         except StoreError as exc:
             bad.append(str(exc))
+    for path in references:
+        try:
+            read_record(path, f"reference/{path.parent.name}/{path.stem}", fix=REWRITE)
+        except StoreError as exc:
+            bad.append(str(exc))
     for line in bad:
         print(line)
-    for profile in sorted({p.parent.name for p in paths}):
+    for profile in sorted({p.parent.name for p in paths} | {p.parents[2].name for p in references}):
         sizes = [p.stat().st_size for p in paths if p.parent.name == profile]
+        refs = [p.stat().st_size for p in references if p.parents[2].name == profile]
         print(f"{profile}: {len(sizes)} records, {sum(sizes) / 1024 ** 2:.2f} MB "
-              f"({sum(sizes) / len(sizes) / 1024:.0f} KB on average)")
-    print(f"{len(paths) - len(bad)} of {len(paths)} records whole")
+              f"({sum(sizes) / max(len(sizes), 1) / 1024:.0f} KB on average); {len(refs)} reference "
+              f"files, {sum(refs) / 1024 ** 2:.2f} MB")
+    total = len(paths) + len(references)
+    print(f"{total - len(bad)} of {total} files whole")
     return 1 if bad else 0
 
 

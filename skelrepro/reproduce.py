@@ -2,6 +2,7 @@
 
     python -m skelrepro.reproduce --profile smoke                      # synthetic data, seconds
     python -m skelrepro.reproduce --profile cpu --data ../shared/data  # real data, ~1 h
+    python -m skelrepro.reproduce --profile cpu                        # the committed store alone
     python -m skelrepro.reproduce --profile paper --data ../shared/data
 
 Each notebook receives the same parameters (profile, data_dir, out_dir, device, jobs; the
@@ -33,17 +34,18 @@ def in_order() -> list[Path]:
     return sorted(NOTEBOOKS.glob("[0-9][0-9]_*.ipynb"), key=lambda p: (p.stem.endswith("_summary"), p.name))
 
 
-def run(profile: str, data_dir: str | None, out_dir: str | None,
+def run(profile: str, data_dir: str | None | bool, out_dir: str | None,
         notebooks: list[str] | None = None, device: str = "cpu", jobs: int = 2) -> list[Path]:
     """Execute the notebooks (all, or those named) in order; returns the executed copies.
 
     ``data_dir`` / ``out_dir`` are as the user typed them (relative to the current folder);
     the notebooks receive them relative to the repository, so nothing records this
-    machine's absolute layout.
+    machine's absolute layout. ``data_dir=False``: the results store alone, whatever the
+    profile (experiments.context).
     """
     import papermill  # a test extra, not a dependency of the library
 
-    data = display_path(Path(data_dir).expanduser().resolve()) if data_dir else None
+    data = display_path(Path(data_dir).expanduser().resolve()) if data_dir else data_dir
     out = display_path(Path(out_dir).expanduser().resolve()) if out_dir else None
     ctx = context(profile, data, out, device, jobs)  # validates before anything runs
     if ctx.out_dir.resolve() == (REPO / "results").resolve():
@@ -119,7 +121,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m skelrepro.reproduce", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--profile", default="smoke", help="smoke | cpu | paper")
-    parser.add_argument("--data", default=None, help="data folder (default for smoke: synthetic)")
+    parser.add_argument("--data", default=None, help="data folder (default: synthetic for smoke; for cpu and paper, the "
+                        "committed results store alone, the cells that read raw windows skipped)")
+    parser.add_argument("--no-data", action="store_true",
+                        help="read the results store alone, whatever the profile (cells that read raw windows are skipped)")
     parser.add_argument("--out", default=None,
                         help="output folder (default: results/, or build/smoke for smoke)")
     parser.add_argument("--notebooks", nargs="*", help="only these notebooks (e.g. 01 02_skelnet)")
@@ -127,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=2, help="training processes (1 thread each)")
     args = parser.parse_args(argv)
     try:
-        run(args.profile, args.data, args.out, args.notebooks, args.device, args.jobs)
+        run(args.profile, False if args.no_data else args.data, args.out, args.notebooks, args.device, args.jobs)
     except (DataError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

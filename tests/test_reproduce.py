@@ -6,6 +6,7 @@ import pandas as pd
 import pytest
 
 from skelrepro.data.io import DataError
+from skelrepro.store.record import StoreError
 from skelrepro.experiments.context import context
 from skelrepro.reporting.provenance import REPO
 from skelrepro.reproduce import main, read_times, record_time, run
@@ -32,6 +33,22 @@ def test_runner_writes_tables_with_provenance(tmp_path, synthetic_root):
 
 
 @pytest.mark.slow
+def test_notebooks_run_from_the_store_alone(tmp_path, synthetic_root):
+    """01 with the data writes its tables and the store's reference files; 01 and 06 then run
+    without it: the cells that read raw windows say so and are skipped, the zero-velocity
+    table is the same, and 06 builds the ledger."""
+    out = tmp_path / "results"
+    run("smoke", str(synthetic_root), out, notebooks=["01"])
+    with_data = (out / "tables/zero_velocity.csv").read_text()
+    assert main(["--profile", "smoke", "--no-data", "--out", str(out), "--notebooks", "01", "06"]) == 0
+    text = (out / "executed/01_data.ipynb").read_text()
+    assert "skipped without the data: the folder check reads the raw windows" in text
+    assert "skipped without the data: the worked example reads the raw windows" in text
+    assert (out / "tables/zero_velocity.csv").read_text() == with_data
+    assert (out / "tables/claims.csv").is_file() and (out / "executed/06_summary.ipynb").is_file()
+
+
+@pytest.mark.slow
 def test_recorded_paths_are_relative_to_the_repository(tmp_path, synthetic_root):
     """Executed notebooks and provenance carry no absolute path of the machine that ran them."""
     out = tmp_path / "results"
@@ -46,8 +63,9 @@ def test_recorded_paths_are_relative_to_the_repository(tmp_path, synthetic_root)
 
 
 def test_real_profiles_need_a_data_folder(tmp_path, capsys):
-    with pytest.raises(DataError, match="pass --data"):
-        context("cpu", None)
+    # without the data, a real profile reads the store's description of it: none here
+    with pytest.raises(StoreError, match=r"reference: .* holds none; needs the data: run this notebook with --data"):
+        context("cpu", None, out_dir=str(tmp_path / "no_store"))
     assert main(["--profile", "cpu", "--data", str(tmp_path / "nope")]) == 2
     assert "data folder not found" in capsys.readouterr().err
     assert main(["--profile", "fast"]) == 2

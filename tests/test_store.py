@@ -300,7 +300,8 @@ def test_every_committed_record_is_whole_and_where_its_key_says():
         assert rec.meta["code_version"] == FAMILIES[rec.meta["family"]].code_version, path
     for profile in {p.parent.name for p in paths}:
         sizes = [p.stat().st_size for p in paths if p.parent.name == profile]
-        assert sum(sizes) <= MAX_PROFILE_MB * 1024 ** 2, profile
+        references = [p.stat().st_size for p in (REPO_STORE / profile / "reference").glob("*/*.npz")]
+        assert sum(sizes) + sum(references) <= MAX_PROFILE_MB * 1024 ** 2, profile
         plan = pd.read_csv(REPO_STORE.parents[0] / "plans" / f"{profile}.csv")
         planned = int(plan.loc[plan["table"] == "total (distinct runs)", "runs"].iloc[0])
         if len(sizes) == planned:  # the average is the whole profile's (a partial fill's says little)
@@ -310,9 +311,14 @@ def test_every_committed_record_is_whole_and_where_its_key_says():
 def test_store_check_reports_a_damaged_record(tmp_path, capsys):
     write_record(tmp_path / "cpu" / "k1.npz", _record())
     (tmp_path / "cpu" / "k2.npz").write_bytes(b"cut")
+    reference = tmp_path / "cpu" / "reference" / "manifest-0" / "h36m-walking.npz"
+    reference.parent.mkdir(parents=True)
+    reference.write_bytes(b"cut")
     assert main(["store", "check", str(tmp_path)]) == 1
     out = capsys.readouterr().out
-    assert "k2.npz: damaged record" in out and "1 of 2 records whole" in out
+    assert "k2.npz: damaged record" in out and "1 of 3 files whole" in out
+    assert f"{reference}: damaged record" in out and "run the notebook with --data" in out
+    assert "cpu: 2 records" in out and "1 reference files" in out
 
 
 @pytest.mark.slow

@@ -15,7 +15,7 @@ def choose_on_test(ctx, dataset: str, t_out: int = 25, grid=((1, 5), (1, 10))) -
     look at the test windows would pick; each choice's average test MoF. Picking on test
     can only look better: that is why it is never a result."""
     actions = ctx.avail[dataset]
-    scores = nearest_grid(ctx.root, dataset, actions, t_out, grid)
+    scores = nearest_grid(ctx, dataset, actions, t_out, grid)
     on_validation = choose(scores)
     metric = f"MoF{t_out}"
     test = {}
@@ -44,4 +44,4 @@ def short_from_long(observed: np.ndarray) -> float:
 
 def grid_table(ctx, dataset: str) -> pd.DataFrame:
     """The validation grid the choice is read from (the notebook's nearest_grid table)."""
-    return nearest_grid(ctx.root, dataset, ctx.avail[dataset], 25, ((1, 5), (1, 10)))
+    return nearest_grid(ctx, dataset, ctx.avail[dataset], 25, ((1, 5), (1, 10)))

@@ -11,21 +11,18 @@ profile are set from one validation curve per family (``curves``).
 from __future__ import annotations
 
 from functools import partial
-from pathlib import Path
 
 import pandas as pd
 import torch
 
 from skelrepro.data.io import DataError
 from skelrepro.data.specs import get_spec
-from skelrepro.data.synthetic import is_synthetic
 from skelrepro.eval.compare import side
-from skelrepro.eval.evaluation import evaluate
 from skelrepro.eval.metrics import LONG_METRICS, SHORT_METRICS, TABLE2_METRICS, horizon_frame
 from skelrepro.eval.protocol import SOURCE_LEN
 from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
-from skelrepro.experiments.evaldata import eval_data, run_eval_data, split_curve
+from skelrepro.experiments.evaldata import eval_data, split_curve
 from skelrepro.experiments.records import first_frames  # noqa: F401  (exercise 8.2 reads it here)
 from skelrepro.experiments.plan import (BASELINES, CURVE_RUNS, LONG, NOISE_LEVELS, SHORT,
                                         TABLE2_ACTIONS, baseline_noise_runs, baseline_runs,
@@ -36,10 +33,8 @@ from skelrepro.experiments.rows import table2 as rows_table2
 from skelrepro.experiments.skeltnet import budget_note as skeltnet_budget_note
 from skelrepro.experiments.skeltnet import skeltnet_evaluations
 from skelrepro.models import css
-from skelrepro.models.nearest import (GRID_K, GRID_MATCH, Choice, choose, library_ids,
-                                      nearest_neighbour, validation_grid)
+from skelrepro.models.nearest import GRID_K, GRID_MATCH, Choice, choose, validation_grid
 from skelrepro.models.registry import get_family
-from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.reporting.export import export_predictions
 from skelrepro.reporting.names import BASELINES as BASELINE_NAMES
 from skelrepro.reporting.names import METHOD, NEAREST, ZERO_VELOCITY
@@ -97,8 +92,7 @@ def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
         out[(method, dataset, action, t_out)] = ctx.results.evaluation(
             run, ctx.profile.budget(run.family), protocol, action, t_out)
         if (ZV, dataset, action, t_out) not in out:
-            out[(ZV, dataset, action, t_out)] = evaluate(run_eval_data(run, ctx.root, action), action,
-                                                         protocol, t_out, zero_velocity)
+            out[(ZV, dataset, action, t_out)] = ctx.reference.zero_velocity_for(run, action, protocol, t_out)
     return out
 
 
@@ -123,7 +117,7 @@ def table2(ctx: Context, evals: dict[str, dict]) -> pd.DataFrame:
 def nearest(ctx: Context) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The nearest-neighbour continuation (models/nearest.py, ours, no training) per action at
     both horizons, (k, match) chosen on validation per dataset and horizon; and the grid."""
-    return nearest_table(ctx.root, ctx.avail, protocols(ctx), (SHORT, LONG), ctx.profile.nearest_grid)
+    return nearest_table(ctx, ctx.avail, protocols(ctx), (SHORT, LONG))
 
 
 def curves(ctx: Context) -> pd.DataFrame:
@@ -151,8 +145,7 @@ def export(ctx: Context, evals: dict, t_out: int) -> list:
 def nearest_choices(ctx: Context, t_out: int = LONG) -> dict[str, Choice]:
     """dataset -> the nearest neighbour's (k, match) at ``t_out``, chosen on validation as
     its Table 1 rows choose it (the same grid, recomputed: it is deterministic)."""
-    grid = ctx.profile.nearest_grid
-    return {dataset: choose(nearest_grid(ctx.root, dataset, actions, t_out, grid))
+    return {dataset: choose(nearest_grid(ctx, dataset, actions, t_out))
             for dataset, actions in ctx.avail.items() if actions}
 
 
@@ -175,11 +168,10 @@ def noise_evaluations(ctx: Context, protocol: str, choices: dict[str, Choice]) -
         sigma = noise_std(level, "std")
         for dataset, actions in ctx.avail.items():
             for action in actions:
-                data = eval_data(dataset, ctx.root, action)
-                predict = nearest_neighbour(data, action, choices[dataset])
-                for method, f in ((NEAREST, predict), (ZV, zero_velocity)):
-                    out.setdefault((method, level), {})[(dataset, action)] = evaluate(
-                        data, action, protocol, LONG, f, sigma)
+                out.setdefault((NEAREST, level), {})[(dataset, action)] = ctx.reference.nearest(
+                    dataset, action, protocol, LONG, choices[dataset], sigma)
+                out.setdefault((ZV, level), {})[(dataset, action)] = ctx.reference.zero_velocity(
+                    dataset, action, protocol, LONG, sigma)
     return out
 
 
@@ -207,34 +199,38 @@ def table4(ctx: Context, evals: dict[str, dict], choices: dict[str, Choice]) -> 
     return attach_paper(with_aggregates(rows), "table4", PAPER_NAMES, real_data=not ctx.synthetic)
 
 
-def nearest_grid(root: str | Path, dataset: str, actions: list[str], t_out: int,
+def nearest_grid(ctx: Context, dataset: str, actions: list[str], t_out: int,
                  grid: tuple[tuple[int, ...], tuple[int, ...]] | None = None) -> pd.DataFrame:
     """The nearest neighbour's validation grid at ``t_out``: the horizon's last metric for
-    every (k, match) of ``grid`` = (ks, matches) (None: GRID_K x GRID_MATCH) on the
-    held-out training files of every action that has one long enough."""
-    ks, matches = grid or (GRID_K, GRID_MATCH)
+    every (k, match) of ``grid`` = (ks, matches) (None: the profile's, else GRID_K x
+    GRID_MATCH) on the held-out training files of every action that has one long enough;
+    kept in the store's reference files (made from the data once)."""
+    ks, matches = grid or ctx.profile.nearest_grid or (GRID_K, GRID_MATCH)
     metric = (SHORT_METRICS if t_out == SHORT else LONG_METRICS)[-1]
-    held = {a: d for a in actions
-            if (d := eval_data(dataset, root, a, holdout=True)).val
-            and any(len(v) > SOURCE_LEN + t_out + d.spec.train_start_low
-                    for k, v in d.val.items() if k[1] == a)}
-    if not held:
-        raise DataError(f"{get_spec(dataset).title}: no action has a validation file "
-                        f"long enough for T = {t_out}")
-    return validation_grid(held, t_out, metric, ks, matches).assign(dataset=dataset, t_out=t_out)
+
+    def compute() -> pd.DataFrame:
+        held = {a: d for a in actions
+                if (d := eval_data(dataset, ctx.root, a, holdout=True)).val
+                and any(len(v) > SOURCE_LEN + t_out + d.spec.train_start_low
+                        for k, v in d.val.items() if k[1] == a)}
+        if not held:
+            raise DataError(f"{get_spec(dataset).title}: no action has a validation file "
+                            f"long enough for T = {t_out}")
+        return validation_grid(held, t_out, metric, ks, matches)
+    return ctx.reference.frame(dataset, "nearest-neighbour grid", compute, t_out=t_out, ks=list(ks),
+                               matches=list(matches), actions=list(actions)).assign(dataset=dataset, t_out=t_out)
 
 
-def nearest_table(root: str | Path, avail: dict[str, list[str]], protocols: tuple[str, ...],
-                  t_outs: tuple[int, ...] = (SHORT, LONG),
-                  grid: tuple[tuple[int, ...], tuple[int, ...]] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """The nearest-neighbour baseline (models/nearest.py) on every evaluable action, its (k, match)
+def nearest_table(ctx: Context, avail: dict[str, list[str]], protocols: tuple[str, ...],
+                  t_outs: tuple[int, ...] = (SHORT, LONG)) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The nearest-neighbour baseline (models/nearest.py) on ``avail``'s actions, its (k, match)
     chosen per dataset and horizon on the validation files (nearest_grid: the table's MoF
     averaged over the actions that have one). Returns the table and the grids behind it."""
     rows, grids = [], []
     for dataset, actions in avail.items():
         for t_out in t_outs:
             metrics = SHORT_METRICS if t_out == SHORT else LONG_METRICS
-            scores = nearest_grid(root, dataset, actions, t_out, grid)
+            scores = nearest_grid(ctx, dataset, actions, t_out)
             choice = choose(scores)
             grids.append(scores)
             n_choices = scores[["k", "match"]].drop_duplicates().shape[0]
@@ -242,16 +238,14 @@ def nearest_table(root: str | Path, avail: dict[str, list[str]], protocols: tupl
                     f"held-out training files of {scores['action'].nunique()} actions, "
                     f"{n_choices} choices); no training")
             for action in actions:
-                data = eval_data(dataset, root, action)
-                predict = nearest_neighbour(data, action, choice)
-                own = data.train_ids(action) == library_ids(data, action)
+                own = action in ctx.trainable.get(dataset, ())
                 for protocol in protocols:
-                    ev = evaluate(data, action, protocol, t_out, predict)
+                    ev = ctx.reference.nearest(dataset, action, protocol, t_out, choice)
                     rows += summary_rows(dataset, protocol, NEAREST, action, ev.summary(), t_out,
                                          len(ev.windows), metrics, note=note if own else
                                          note + "; no training file of its own: matched "
                                                 "against every action's")
-    table = attach_paper(with_aggregates(rows), "zero_velocity", {}, real_data=not is_synthetic(root))
+    table = attach_paper(with_aggregates(rows), "zero_velocity", {}, real_data=not ctx.synthetic)
     return table, pd.concat(grids, ignore_index=True)
 
 
@@ -315,7 +309,7 @@ def ledger_rows(ctx: Context, evals: dict[str, dict], ours: dict[tuple, dict]) -
             why = "" if have else f"{worse} is not trained at T = {t_out} on {dataset} in the {p.name} profile"
             rows.append(compare(claim, table, dataset, metric, b, w, zero, "08", frames=frames,
                                 paper_metric=paper_metric, actions=actions, why=why, kind=kind,
-                                real_data=not is_synthetic(ctx.root)))
+                                real_data=not ctx.synthetic))
     return rows
 
 
@@ -347,5 +341,5 @@ def noise_ledger_rows(ctx: Context, noisy: dict[str, dict], skelnet: dict[str, d
             claim = f"SkelNet {'beats' if kind == 'beats' else 'is comparable with'} {method} under noise {level}"
             rows.append(compare(claim, "Table 4", dataset, f"noise {level}", ours, other, zero, "09",
                                 why=why, kind=kind, paper_note=T4_CMU_NOTE if dataset == "cmu" else "",
-                                real_data=not is_synthetic(ctx.root)))
+                                real_data=not ctx.synthetic))
     return rows

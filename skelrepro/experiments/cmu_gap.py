@@ -15,11 +15,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from skelrepro.eval.evaluation import evaluate
 from skelrepro.eval.protocol import TRAINING, VALIDATION, split_windows
 from skelrepro.experiments.baselines import nearest_table
 from skelrepro.experiments.context import Context
-from skelrepro.experiments.evaldata import cmu_per_action_actions, eval_data, zero_velocity_rows
+from skelrepro.experiments.evaldata import eval_data, zero_velocity_rows
 from skelrepro.experiments.headline import column_cut_table
 from skelrepro.experiments.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION,
                                         CMU_GAP_REFERENCE, COMBINED, COMBINED_CHANGES,
@@ -27,7 +26,6 @@ from skelrepro.experiments.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_A
                                         cmu_gap_runs)
 from skelrepro.experiments.studies import paired_difference
 from skelrepro.models.nearest import grid_means
-from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.reporting.names import NEAREST, ZERO_VELOCITY
 from skelrepro.reporting.paper import lookup
 from skelrepro.training.runs import TrainConfig
@@ -37,7 +35,7 @@ ZV = ZERO_VELOCITY
 
 
 def gap_actions(ctx: Context) -> tuple[str, ...]:
-    return cmu_per_action_actions(ctx.root, ctx.avail)
+    return ctx.own
 
 
 def gap_evaluations(ctx: Context, iteration: int, protocol: str) -> dict[str, dict[str, object]]:
@@ -52,8 +50,7 @@ def gap_evaluations(ctx: Context, iteration: int, protocol: str) -> dict[str, di
 
 def zero_velocity_evaluations(ctx: Context, protocol: str) -> dict[str, object]:
     """{action: Evaluation} of zero-velocity on the same windows (it learns nothing)."""
-    return {a: evaluate(eval_data("cmu", ctx.root, a, holdout=True), a, protocol, LONG, zero_velocity)
-            for a in gap_actions(ctx)}
+    return {a: ctx.reference.zero_velocity("cmu", a, protocol, LONG, holdout=True) for a in gap_actions(ctx)}
 
 
 def _rows(label: str, split: str, iteration: int | None, evals: dict) -> list[dict]:
@@ -65,16 +62,18 @@ def _rows(label: str, split: str, iteration: int | None, evals: dict) -> list[di
 
 def split_table(ctx: Context) -> pd.DataFrame:
     """Per action: the held-out sequence, its frames and validation windows, and what is left
-    to train on (every frame count at 25 fps)."""
-    rows = []
-    for action in gap_actions(ctx):
-        data = eval_data("cmu", ctx.root, action, holdout=True)
-        (seq, frames), = [(s, v) for s, v in data.val.items() if s[1] == action]
-        rows.append({"action": action, "held out": "/".join(map(str, seq)), "frames": len(frames),
-                     "val. windows": len(split_windows(data, action, LONG, VALIDATION)),
-                     "training sequences left": len(data.train_ids(action)),
-                     "training frames left": sum(len(data.train[k]) for k in data.train_ids(action))})
-    return pd.DataFrame(rows)
+    to train on (every frame count at 25 fps); kept in the store's reference files."""
+    def compute() -> pd.DataFrame:
+        rows = []
+        for action in gap_actions(ctx):
+            data = eval_data("cmu", ctx.root, action, holdout=True)
+            (seq, frames), = [(s, v) for s, v in data.val.items() if s[1] == action]
+            rows.append({"action": action, "held out": "/".join(map(str, seq)), "frames": len(frames),
+                         "val. windows": len(split_windows(data, action, LONG, VALIDATION)),
+                         "training sequences left": len(data.train_ids(action)),
+                         "training frames left": sum(len(data.train[k]) for k in data.train_ids(action))})
+        return pd.DataFrame(rows)
+    return ctx.reference.frame("cmu", "validation split", compute, actions=list(gap_actions(ctx)))
 
 
 def _changes(fields: dict) -> str:
@@ -219,12 +218,11 @@ def nearest_reference(ctx: Context) -> tuple[pd.DataFrame, pd.DataFrame]:
     long-term, beside zero-velocity and the paper's SkelNet on the test windows (a baseline,
     not a selection: its k and match were chosen on validation), and its validation grid
     (MoF25 averaged over the actions with a held-out file; rows k, columns match)."""
-    table, grid = nearest_table(ctx.root, {"cmu": ctx.avail["cmu"]}, ctx.profile.protocols, (LONG,),
-                                ctx.profile.nearest_grid)
+    table, grid = nearest_table(ctx, {"cmu": ctx.avail["cmu"]}, ctx.profile.protocols, (LONG,))
     table = table[(table["metric"] == METRIC) & ~table["action"].isin(["average", "std"])]
     rows = []
     for _, r in table.iterrows():
-        zv = zero_velocity_rows("cmu", ctx.root, r["action"], r["protocol"], LONG, (METRIC,))[0]
+        zv = zero_velocity_rows(ctx, "cmu", r["action"], r["protocol"], LONG, (METRIC,))[0]
         paper = (lookup("table1a", "cmu", "SkelNet", r["action"], METRIC)
                  if r["protocol"] == "srnn8" and not ctx.synthetic else np.nan)
         rows.append({"protocol": r["protocol"], "action": r["action"], NEAREST: r["value"],

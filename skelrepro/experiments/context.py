@@ -4,6 +4,10 @@ Every notebook starts with ``ctx = context(profile, data_dir, out_dir, device, j
 passes ``ctx`` on; nothing re-derives the data root, its identity or the evaluable actions.
 Paths are recorded as the user gave them, relative to the repository (``../shared/data``),
 so committed results and executed notebooks carry no machine's layout.
+
+Without the data, a context reads the data's description from the results store
+(experiments/reference.py): tables, figures and claims are computed from the store alone,
+and a cell that needs the raw windows asks ``ctx.needs_data(...)`` and is skipped.
 """
 from __future__ import annotations
 
@@ -17,9 +21,13 @@ import pandas as pd
 from skelrepro.data.io import DataError
 from skelrepro.data.manifest import data_id
 from skelrepro.data.synthetic import is_synthetic, synthetic_root_in, write_synthetic
-from skelrepro.experiments.evaldata import available, cmu_per_action_actions
+from skelrepro.data.check import trainable_actions
+from skelrepro.data.specs import CMU, H36M
+from skelrepro.experiments.evaldata import available
 from skelrepro.experiments.fill import fill
 from skelrepro.experiments.plan import Job, Trained, jobs, table_runs
+from skelrepro.experiments.records import store_for
+from skelrepro.experiments.reference import DataCard, Reference, find_card, write_card
 from skelrepro.experiments.results import Results
 from skelrepro.experiments.profiles import Profile, get_profile
 from skelrepro.reporting.provenance import REPO, display_path, provenance, repo_path
@@ -32,15 +40,37 @@ from skelrepro.training.scheduler import set_threads
 @dataclass(frozen=True)
 class Context:
     profile: Profile
-    root: Path  # the data folder, absolute (for reading)
+    root: Path | None  # the data folder, absolute (for reading); None: the store alone
     data_label: str  # the data folder as recorded ("../shared/data", or "synthetic")
     data_id: str
     synthetic: bool
     avail: dict[str, list[str]]  # evaluable actions per dataset
+    trainable: dict[str, list[str]]  # actions with training files of their own, per dataset
     out_dir: Path
     device: str = "cpu"
     jobs: int = 2
     started: float = field(default_factory=time.time)
+
+    @property
+    def card(self) -> DataCard:
+        return DataCard(self.data_id, self.data_label, self.synthetic, self.avail, self.trainable)
+
+    @property
+    def own(self) -> tuple[str, ...]:
+        """Evaluable CMU actions with training files of their own (the CMU per-action runs)."""
+        return tuple(a for a in self.avail.get("cmu", []) if a in self.trainable.get("cmu", []))
+
+    def keep_card(self) -> None:
+        """Write the data's description to the store (for readers without the data)."""
+        if self.root is not None:
+            write_card(store_for(self).folder, self.card)
+
+    def needs_data(self, what: str) -> bool:
+        """Whether the raw data is at hand for ``what`` (a cell's purpose); if not, say so
+        in one line: the cell is skipped."""
+        if self.root is None:
+            print(f"skipped without the data: {what} reads the raw windows (run with --data)")
+        return self.root is not None
 
     def has(self, dataset: str, action: str | None = None) -> bool:
         acts = self.avail.get(dataset, [])
@@ -48,10 +78,10 @@ class Context:
 
     def runs(self, table: str) -> list[RunConfig]:
         """The runs behind one of notebook 02's tables or figures (plan.table_runs)."""
-        return table_runs(table, self.avail, self.profile, cmu_per_action_actions(self.root, self.avail))
+        return table_runs(table, self.avail, self.profile, self.own)
 
     def jobs_for(self, *tables: str) -> list[Job]:
-        return jobs(tables, self.avail, self.profile, cmu_per_action_actions(self.root, self.avail))
+        return jobs(tables, self.avail, self.profile, self.own)
 
     def train(self, *tables: str, progress: bool = False,
               executor: LocalPool | DaskCluster | None = None) -> Trained:
@@ -72,8 +102,14 @@ class Context:
         """The evaluations of this context's runs, read from its results store."""
         return Results(self)
 
+    @cached_property
+    def reference(self) -> Reference:
+        """Zero-velocity's and the nearest neighbour's evaluations, from the store (made
+        from the data where it lacks them)."""
+        return Reference(self, store_for(self).folder)
+
     def provenance(self, table: str, **extra) -> dict:
-        return provenance(self.profile.name, self.root, self.profile.seeds, self.started,
+        return provenance(self.profile.name, self.card, self.profile.seeds, self.started,
                           table=table, **extra)
 
     def publish(self, df: pd.DataFrame, name: str, title: str, footer: str = "",
@@ -85,27 +121,36 @@ class Context:
         return {d: wide(df, d) for d in dict.fromkeys(df["dataset"])}
 
 
-def context(profile: str, data_dir: str | None = None, out_dir: str | None = None,
+def context(profile: str, data_dir: str | None | bool = None, out_dir: str | None = None,
             device: str = "cpu", jobs: int = 2) -> Context:
-    """Resolve once: the data folder (``data_dir``, or the generated synthetic data for a
-    synthetic profile), its identity and evaluable actions, and the output folder
-    (``out_dir``, default results/ for real data, build/smoke for synthetic)."""
+    """Resolve once: the data folder (``data_dir``; None: the generated synthetic data for a
+    synthetic profile, the results store alone for a real one; False: the store alone), its
+    identity and evaluable actions, and the output folder (``out_dir``, default results/
+    for real data, build/smoke for synthetic). Writes nothing: the data's description goes
+    to the store with the first record or reference file written there (keep_card)."""
     prof = get_profile(profile)
     set_threads(1)  # evaluation too: a table must not depend on the machine's core count
+    out = repo_path(out_dir) if out_dir else REPO / ("build/smoke" if prof.synthetic else "results")
+    if data_dir is False or (data_dir is None and not prof.synthetic):
+        card = find_card(store_for(_bare(prof, out)).folder)
+        return Context(prof, None, card.label, card.data_id, card.synthetic, card.avail, card.trainable,
+                       out, device, jobs)
     if data_dir:
         root = repo_path(data_dir)
         if not root.is_dir():
             raise DataError(f"{display_path(root)}: data folder not found")
         label = display_path(data_dir)
-    elif prof.synthetic:
-        root, label = write_synthetic(synthetic_root_in(cache_root())), "synthetic"
     else:
-        raise DataError(f"profile {profile!r} runs on real data: pass --data PATH "
-                        "(a folder holding h3.6m/dataset and/or cmu_mocap)")
+        root, label = write_synthetic(synthetic_root_in(cache_root())), "synthetic"
     avail = available(root)
     if not any(avail.values()):
         raise DataError(f"{label}: no evaluable Human3.6M or CMU action found (expected "
                         f"{label}/h3.6m/dataset/S5/... or {label}/cmu_mocap/test/...)")
-    out = repo_path(out_dir) if out_dir else REPO / ("build/smoke" if prof.synthetic else "results")
-    return Context(prof, root.resolve(), label, data_id(root), is_synthetic(root), avail,
+    trainable = {spec.name: trainable_actions(spec, root) for spec in (H36M, CMU) if spec.name in avail}
+    return Context(prof, root.resolve(), label, data_id(root), is_synthetic(root), avail, trainable,
                    out, device, jobs)
+
+
+def _bare(prof: Profile, out: Path) -> Context:
+    """A context with no data, only to name the store's folder."""
+    return Context(prof, None, "", "", False, {}, {}, out)

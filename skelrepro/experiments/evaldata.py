@@ -15,12 +15,11 @@ from skelrepro.data.dataset import load
 from skelrepro.data.io import DataError
 from skelrepro.data.manifest import data_id
 from skelrepro.data.specs import CMU, H36M, get_spec
-from skelrepro.data.synthetic import is_synthetic
 from skelrepro.eval.evaluation import evaluate
+from skelrepro.eval.gait import frame_rate_table as frame_rate_table_of
 from skelrepro.eval.metrics import LONG_METRICS, SHORT_METRICS
 from skelrepro.eval.protocol import TRAINING, VALIDATION
 from skelrepro.experiments.plan import LONG, SHORT
-from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.reporting.names import ZERO_VELOCITY
 from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
 from skelrepro.training.runs import POOLED, RunConfig
@@ -64,26 +63,33 @@ def run_eval_data(run: RunConfig, root: str | Path, action: str):
                      pooled=run.action == POOLED or run.stats == "pooled", holdout=run.holdout)
 
 
-def zero_velocity_table(root: str | Path, avail: dict[str, list[str]],
-                        protocols: tuple[str, ...]) -> pd.DataFrame:
+def zero_velocity_table(ctx, protocols: tuple[str, ...]) -> pd.DataFrame:
     """Zero-velocity on every evaluable action: 80-400 ms and MoF10 at T = 10, 560/1000 ms
     and MoF25 at T = 25 (the horizons the two test sets are defined for)."""
     rows = []
-    for dataset, actions in avail.items():
+    for dataset, actions in ctx.avail.items():
         for action in actions:
             for protocol in protocols:
                 for t_out, metrics in ((SHORT, SHORT_METRICS), (LONG, LONG_METRICS)):
-                    rows += zero_velocity_rows(dataset, root, action, protocol, t_out, metrics)
+                    rows += zero_velocity_rows(ctx, dataset, action, protocol, t_out, metrics)
     return attach_paper(with_aggregates(rows), "zero_velocity", {ZERO_VELOCITY: "zero-velocity"},
-                        real_data=not is_synthetic(root))
+                        real_data=not ctx.synthetic)
 
 
-def zero_velocity_rows(dataset: str, root: str | Path, action: str, protocol: str, t_out: int,
+def zero_velocity_rows(ctx, dataset: str, action: str, protocol: str, t_out: int,
                        metrics: tuple[str, ...]) -> list[dict]:
-    """Zero-velocity's rows for one action, protocol and horizon (the floor every table shows)."""
-    ev = evaluate(eval_data(dataset, root, action), action, protocol, t_out, zero_velocity)
+    """Zero-velocity's rows for one action, protocol and horizon (the floor every table
+    shows), from the store's reference files (experiments/reference.py)."""
+    ev = ctx.reference.zero_velocity(dataset, action, protocol, t_out)
     return summary_rows(dataset, protocol, ZERO_VELOCITY, action, ev.summary(), t_out,
                         len(ev.windows), metrics)
+
+
+def frame_rate_table(ctx) -> pd.DataFrame:
+    """The step periods of the walking sequences and the frame rate they imply (eval/gait.py),
+    kept in the store's reference files."""
+    return ctx.reference.frame("data", "frame rate", lambda: frame_rate_table_of(ctx.root, ctx.avail),
+                               datasets=list(ctx.avail))
 
 
 def cmu_per_action_actions(root: str | Path, avail: dict[str, list[str]]) -> tuple[str, ...]:
@@ -112,13 +118,13 @@ def split_curve(results, run: RunConfig, label: str, t_out: int, metric: str) ->
     layout. ``results``: the context's store of evaluations (experiments.results.Results)."""
     ctx, rows = results.ctx, []
     actions = run_actions(run, ctx.avail)
-    data = {a: run_eval_data(run, ctx.root, a) for a in actions}
     for split in (TRAINING, VALIDATION):
         for it in results.iterations(run, split):
             value = np.mean([results.evaluation(run, it, split, a, t_out).summary()[metric] for a in actions])
             rows.append(dict(label=label, split=split, iteration=it, action="average", metric=metric,
                              value=value, family=run.family))
-        value = np.mean([evaluate(data[a], a, split, t_out, zero_velocity).summary()[metric] for a in actions])
+        value = np.mean([ctx.reference.zero_velocity_for(run, a, split, t_out).summary()[metric]
+                         for a in actions])
         rows.append(dict(label=ZERO_VELOCITY, split=split, iteration=None, action="average", metric=metric,
                          value=value, family=run.family))
     return pd.DataFrame(rows)

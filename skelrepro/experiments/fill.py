@@ -22,6 +22,7 @@ from skelrepro.experiments.cost import Speeds, done_iterations, load_speeds
 from skelrepro.experiments.plan import TABLES
 from skelrepro.experiments.records import Contents, contents_for, make_record, store_for
 from skelrepro.models.registry import get_family
+from skelrepro.store.record import StoreError
 from skelrepro.training.checkpoints import run_lock
 from skelrepro.training.executors import LocalPool
 from skelrepro.training.runs import RunConfig, snapshot_path
@@ -193,6 +194,10 @@ def fill(ctx, hours: float | None, tables: tuple[str, ...] = TABLES, executor=No
     queue = batches(units(ctx, contents, store.trained_to()), lambda u: tier(u.record[-1]), executor.workers())
     log(f"{ctx.profile.name}: {len(contents)} records planned, {len(store.keys())} held; "
         f"{sum(len(u.record) for u in queue)} to make" + (f" in {hours:g} h" if hours is not None else ""))
+    if queue and ctx.root is None:
+        missing = [c.run.label() for u in queue for c in u.record]
+        raise StoreError(f"{store.folder}: {len(missing)} records of {', '.join(tables)} are missing "
+                         f"(first: {missing[0]}); training them needs the data: run with --data")
     deferred: list[Unit] = []  # units another ``train --hours`` holds: their turn comes last
     try:
         with deadline_at(end):
@@ -223,6 +228,7 @@ def fill(ctx, hours: float | None, tables: tuple[str, ...] = TABLES, executor=No
                     report.core_seconds_trained += at_speeds
                     for c in unit.record:
                         path = store.write(make_record(c, ctx, train_seconds=round(trained_s, 1)))
+                        ctx.keep_card()
                         report.recorded.append(c.run.label())
                         log(f"record {path.name}: {c.run.label()} ({path.stat().st_size / 1024:.0f} KB)")
     except Deadline:

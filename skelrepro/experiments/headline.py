@@ -9,13 +9,10 @@ import numpy as np
 import pandas as pd
 
 from skelrepro.data.parts import get_partition
-from skelrepro.data.synthetic import is_synthetic
 from skelrepro.eval.compare import side
-from skelrepro.eval.evaluation import evaluate
 from skelrepro.experiments.claims import Method, compare
-from skelrepro.experiments.evaldata import eval_data, zero_velocity_rows
+from skelrepro.experiments.evaldata import zero_velocity_rows
 from skelrepro.models.skelnet import FAMILY as SKELNET
-from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.reporting import paper as paper_numbers
 from skelrepro.reporting.export import rescore
 from skelrepro.reporting.names import METHOD, PER_ACTION, ZERO_VELOCITY, method_of
@@ -37,7 +34,7 @@ def skelnet_table(ctx, table: str, iteration: int, protocols: tuple[str, ...],
     the srnn8 evaluations of the first seed (for predictions and plots). Actions listed in
     ``actions`` but not evaluable get a row saying so.
     """
-    runs, root, avail = ctx.runs(table), ctx.root, ctx.avail
+    runs, avail = ctx.runs(table), ctx.avail
     rows, per_seed, first = [], {}, {}
     for protocol in protocols:
         evals = ctx.results.evaluations(runs, iteration, protocol)
@@ -59,7 +56,7 @@ def skelnet_table(ctx, table: str, iteration: int, protocols: tuple[str, ...],
             if (dataset, action) in done:
                 continue
             done.add((dataset, action))
-            rows += zero_velocity_rows(dataset, root, action, protocol, runs[0].t_out, metrics)
+            rows += zero_velocity_rows(ctx, dataset, action, protocol, runs[0].t_out, metrics)
     for action in actions or ():
         for dataset in sorted({r.dataset for r in runs}):
             if action not in avail.get(dataset, []):
@@ -67,7 +64,7 @@ def skelnet_table(ctx, table: str, iteration: int, protocols: tuple[str, ...],
                               metric=m, value=np.nan, t_out=runs[0].t_out, n_windows=0,
                               note=f"{action}: not evaluable (test files missing from the data folder)")
                          for m in metrics]
-    real = not is_synthetic(root)
+    real = not ctx.synthetic
     mean = attach_paper(with_aggregates(rows), table, PAPER_METHODS, real_data=real).assign(seed="mean")
     if not per_seed:
         return mean.assign(seed_sd=np.nan), first
@@ -129,7 +126,7 @@ def part_curves(ctx, runs: dict[str, RunConfig], action: str, iteration: int) ->
         ev = ctx.results.evaluation(run, iteration, "srnn8", action)
         out[label] = ev.part_curves(get_partition(run.dataset, "five"))
     first = next(iter(runs.values()))
-    zv = evaluate(eval_data(first.dataset, ctx.root, action), action, "srnn8", first.t_out, zero_velocity)
+    zv = ctx.reference.zero_velocity(first.dataset, action, "srnn8", first.t_out, parts=True)
     out[ZERO_VELOCITY] = zv.part_curves(get_partition(first.dataset, "five"))
     return out
 
@@ -184,14 +181,13 @@ def ledger_rows(ctx, iteration: int) -> list[dict]:
         for label, run in runs.items():
             ev = ctx.results.evaluation(run, iteration, protocol, "eating")
             sides.setdefault(label, {})[protocol] = side({("h36m", "eating"): ev})
-        zv = evaluate(eval_data("h36m", ctx.root, "eating"), "eating", protocol, runs["SkelNet"].t_out,
-                      zero_velocity)
+        zv = ctx.reference.zero_velocity("h36m", "eating", protocol, runs["SkelNet"].t_out)
         sides.setdefault("zero", {})[protocol] = side({("h36m", "eating"): zv})
     budget = f"SkelNet {iteration:,}, seed {ctx.profile.seeds[0]}"
     better = Method(METHOD, None, budget, sides["SkelNet"])
     worse = Method("w/o branches (ours)", None, budget, sides["w/o branches"])
     return [compare("branches lower the error (long-term eating, Figure 2)", "Figure 2", "h36m",
-                    "MoF25", better, worse, sides["zero"], "02", real_data=not is_synthetic(ctx.root))]
+                    "MoF25", better, worse, sides["zero"], "02", real_data=not ctx.synthetic)]
 
 
 def training_logs(ctx, runs: list[RunConfig]) -> dict[str, pd.DataFrame]:
@@ -234,4 +230,4 @@ def test_selection_table(ctx, table: str, runs: list[RunConfig], snapshots: tupl
                              (metric,), note=f"seed {runs[0].seed}, best of snapshots {list(snapshots)} "
                                              f"on the TEST set: iteration {it} (optimistic, not a result)")
     return attach_paper(with_aggregates(rows), table, {SELECTED: "SkelNet"},
-                        real_data=not is_synthetic(ctx.root))
+                        real_data=not ctx.synthetic)

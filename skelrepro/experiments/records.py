@@ -31,7 +31,7 @@ from skelrepro.data.parts import get_partition
 from skelrepro.eval.evaluation import evaluate
 from skelrepro.eval.metrics import euler_part_errors
 from skelrepro.eval.protocol import TRAINING, VALIDATION
-from skelrepro.experiments.evaldata import cmu_per_action_actions, run_eval_data
+from skelrepro.experiments.evaldata import run_eval_data
 from skelrepro.experiments.plan import LONG, SHORT, TABLES, jobs
 from skelrepro.models.registry import get_family
 from skelrepro.reporting.provenance import commit
@@ -106,7 +106,7 @@ def plan_contents(ctx) -> dict[RunConfig, Contents]:
     reads: dict[RunConfig, dict[int, set]] = {}
     budgets: dict[RunConfig, set] = {}
     readers: dict[RunConfig, list] = {}
-    for job in jobs(TABLES, ctx.avail, ctx.profile, cmu_per_action_actions(ctx.root, ctx.avail)):
+    for job in jobs(TABLES, ctx.avail, ctx.profile, ctx.own):
         for run in job.runs:
             baseline = run.family in ("rrnn", "css")
             tests = tuple((ctx.profile.baseline_protocols if baseline else ()) or ctx.profile.protocols)
@@ -142,7 +142,7 @@ def contents_for(ctx, tables: tuple[str, ...]) -> dict[RunConfig, Contents]:
     study at 2,000 iterations does not train its run on to the headline's 15,000; a fill
     that needs more makes the record again, further (the run resumes from its checkpoint)."""
     target: dict[RunConfig, int] = {}
-    for job in jobs(tables, ctx.avail, ctx.profile, cmu_per_action_actions(ctx.root, ctx.avail)):
+    for job in jobs(tables, ctx.avail, ctx.profile, ctx.own):
         for run in job.runs:
             target[run] = max(target.get(run, 0), job.iterations)
     full = plan_contents(ctx)

@@ -136,9 +136,14 @@ class Results:
                 for run in runs for action in run_actions(run, self.ctx.avail)}
 
     def _windows(self, run: RunConfig, action: str, protocol: str, t_out: int, n: int):
-        """The windows themselves where the data is at hand (pairing checks compare them)."""
+        """The windows themselves where the data is at hand, else their starts from the
+        store's reference files (pairing checks compare them)."""
         if self.ctx.root is None:
-            return StoredWindows(protocol, action, t_out, n)
+            starts = self.ctx.reference.starts(run.dataset, action, protocol, t_out, run.holdout)
+            if len(starts) != n:
+                raise StoreError(f"{self.store.path(run.key(self.ctx.data_id))}: {n} windows of {action} "
+                                 f"({protocol}) stored, the store's reference gives {len(starts)}")
+            return StoredWindows(protocol, action, t_out, n, starts)
         windows = _windows(run, str(self.ctx.root), action, protocol, t_out)
         if len(windows) != n:
             raise StoreError(f"{self.store.path(run.key(self.ctx.data_id))}: {n} windows of {action} "

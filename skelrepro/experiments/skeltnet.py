@@ -15,18 +15,15 @@ from functools import partial
 import numpy as np
 import pandas as pd
 
-from skelrepro.data.synthetic import is_synthetic
 from skelrepro.eval.compare import side
-from skelrepro.eval.evaluation import evaluate
 from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
-from skelrepro.experiments.evaldata import run_actions, run_eval_data, split_curve
+from skelrepro.experiments.evaldata import run_actions, split_curve
 from skelrepro.experiments.plan import CRNN_CURVE_RUN, SHORT, skeltnet_runs
 from skelrepro.experiments.rows import (LAST_MODEL, horizon_table, iterations_note, method_rows,
                                         study_seed_note)
 from skelrepro.experiments.rows import table2 as rows_table2
 from skelrepro.experiments.studies import paired_difference
-from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.reporting.export import export_predictions
 from skelrepro.reporting.names import METHOD, SKELTNET, SKELTNET_AVERAGE, ZERO_VELOCITY
 from skelrepro.reporting.tables import attach_paper, with_aggregates
@@ -59,7 +56,8 @@ def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
     """(label, dataset, action, t_out) -> evaluation of every component on ``protocol``,
     the average "w/o M" and zero-velocity included, each once (a pooled CMU model is scored
     on every CMU action). The components' come from their records (the average from the
-    Skel-TNet record, which keeps the mean of its two inputs); zero-velocity's from the data."""
+    Skel-TNet record, which keeps the mean of its two inputs); zero-velocity's from the
+    store's reference files."""
     runs = skeltnet_runs(ctx.avail, ctx.profile)
     out = {}
     for (label, dataset, action, t_out), run in runs.items():
@@ -70,8 +68,7 @@ def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
                 merged = runs[("Skel-TNet", dataset, action, t_out)]
                 out[(AVERAGE, dataset, target, t_out)] = ctx.results.evaluation(
                     merged, budget(ctx, merged), protocol, target, t_out, predictor=UPSTREAM_MEAN)
-                out[(ZV, dataset, target, t_out)] = evaluate(run_eval_data(run, ctx.root, target), target,
-                                                             protocol, t_out, zero_velocity)
+                out[(ZV, dataset, target, t_out)] = ctx.reference.zero_velocity_for(run, target, protocol, t_out)
     return out
 
 
@@ -227,7 +224,7 @@ def ledger_rows(ctx: Context, evals: dict[str, dict]) -> list[dict]:
         for dataset in (d for d in ("h36m", "cmu") if ctx.avail.get(d)):
             b, w = (Method(OURS[k], paper.get(k, k), _side_budget(ctx, k), sides(k)) for k in (better, worse))
             rows.append(compare(claim, table, dataset, "MoF10", b, w, zero, "04",
-                                real_data=not is_synthetic(ctx.root)))
+                                real_data=not ctx.synthetic))
     return rows
 
 

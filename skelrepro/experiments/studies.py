@@ -15,18 +15,14 @@ import numpy as np
 import pandas as pd
 
 from skelrepro.data.parts import get_partition
-from skelrepro.data.synthetic import is_synthetic
 from skelrepro.eval.compare import gap, side
-from skelrepro.eval.evaluation import evaluate
 from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
-from skelrepro.experiments.evaldata import eval_data
 from skelrepro.experiments.headline import regime_note
 from skelrepro.experiments.plan import (BUDGET_CHECK, LONG, NOISE_LEVELS, NOISE_READINGS, TABLE3,
                                         TABLE3_EXTRA, noise_std, reading_iterations, study_runs)
 from skelrepro.experiments.rows import study_seed_note
 from skelrepro.models.skelnet import FAMILY as SKELNET
-from skelrepro.models.zero_velocity import zero_velocity
 from skelrepro.reporting.paper import PAPER, T4_PARAMETERS
 from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
 
@@ -56,7 +52,7 @@ def ablation_evaluations(ctx: Context, iteration: int, protocol: str,
                                         iteration, protocol)
         out[label] = {(run.dataset, action): ev for (run, action), ev in evals.items()}
     if labels is None:
-        out[ZV_REFERENCE] = {(d, a): evaluate(eval_data(d, ctx.root, a), a, protocol, LONG, zero_velocity)
+        out[ZV_REFERENCE] = {(d, a): ctx.reference.zero_velocity(d, a, protocol, LONG, parts=protocol == "srnn8")
                              for d, acts in ctx.avail.items() for a in acts}
     return out
 
@@ -151,7 +147,7 @@ def ledger_rows(ctx: Context, evaluations: dict[str, dict[str, dict]], iteration
         for dataset in (d for d in datasets if ctx.avail.get(d)):
             rows.append(compare(claim, "Table 3", dataset, METRIC, method(better), method(worse),
                                 zero, "05", kind=CLAIM_KINDS.get(claim, "beats"),
-                                real_data=not is_synthetic(ctx.root)))
+                                real_data=not ctx.synthetic))
     return rows
 
 
@@ -220,7 +216,7 @@ def robustness_evaluations(ctx: Context, protocol: str,
                                             iteration, protocol)
             out[(reading, method_name(reading), level)] = {(r.dataset, a): ev for (r, a), ev in evals.items()}
             out[(reading, zv_name(reading), level)] = {
-                (d, a): evaluate(eval_data(d, ctx.root, a), a, protocol, LONG, zero_velocity, sigma)
+                (d, a): ctx.reference.zero_velocity(d, a, protocol, LONG, sigma)
                 for d, acts in ctx.avail.items() for a in acts}
     return out
 

@@ -110,7 +110,7 @@ def gather(out_dir: str | Path) -> pd.DataFrame:
         return frame([])
     df = pd.concat(frames, ignore_index=True)
     df["why"] = df["why"].fillna("")
-    df["spread_source"] = df["spread_source"].fillna("")
+    df["spread_source"] = df["spread_source"].astype(object).fillna("")
     return df[COLUMNS]
 
 

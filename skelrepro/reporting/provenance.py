@@ -10,8 +10,6 @@ from pathlib import Path
 
 import torch
 
-from skelrepro.data.manifest import data_id
-from skelrepro.data.synthetic import is_synthetic
 from skelrepro.models.registry import FAMILIES
 
 REPO = Path(__file__).resolve().parents[2]
@@ -63,9 +61,10 @@ def commit() -> str:
     return _git("rev-parse", "--short=12", "HEAD") or "unknown"
 
 
-def provenance(profile: str, data_root: str | Path, seeds, started: float, **extra) -> dict:
-    """``started``: time.time() when the table's work began."""
-    root = Path(data_root)
+def provenance(profile: str, data, seeds, started: float, **extra) -> dict:
+    """``data``: the data's description (experiments.reference.DataCard: its id, its folder
+    as recorded, whether it is synthetic); ``started``: time.time() when the table's work
+    began."""
     return {
         "commit": commit(),
         "dirty": None if (dirty := dirty_sources()) is None else bool(dirty),
@@ -73,8 +72,8 @@ def provenance(profile: str, data_root: str | Path, seeds, started: float, **ext
         # trainer cannot be regenerated to the same numbers
         "code_versions": {name: f.code_version for name, f in sorted(FAMILIES.items())},
         "profile": profile,
-        "data": ("synthetic " if is_synthetic(root) else "") + data_id(root),
-        "data_path": "synthetic" if is_synthetic(root) else display_path(root),
+        "data": ("synthetic " if data.synthetic else "") + data.data_id,
+        "data_path": "synthetic" if data.synthetic else data.label,
         # the profile's seeds, not the table's: each row's note says which seeds it reads
         "profile_seeds": list(seeds),
         "wall_s": round(time.time() - started, 1),

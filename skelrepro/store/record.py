@@ -115,11 +115,12 @@ def write_record(path: str | Path, record: Record) -> Path:
     return path
 
 
-def read_record(path: str | Path, key: str | None = None) -> Record:
-    """The record at ``path``, checked whole (and, with ``key``, that it is that run's)."""
+def read_record(path: str | Path, key: str | None = None, fix: str | None = None) -> Record:
+    """The record at ``path``, checked whole (and, with ``key``, that it is that run's).
+    ``fix``: what the refusal tells the reader to do (default: train the run again)."""
     path = Path(path)
     profile = path.parent.name or "PROFILE"
-    fix = REBUILD.format(profile=profile)
+    fix = fix or REBUILD.format(profile=profile)
     if not path.is_file():
         raise StoreError(f"{path}: no such record; run `python -m skelrepro train --profile "
                          f"{profile} --data DATA --hours H` to train and evaluate its run")
