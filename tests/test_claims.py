@@ -178,3 +178,16 @@ def test_the_catalogue_quotes_the_paper_briefly_and_names_its_kinds(tmp_path):
     broken.to_csv(tmp_path / "c.csv", index=False)
     with pytest.raises(DataError, match=r"c.csv: kinds \['better'\]"):
         claims.catalogue(tmp_path / "c.csv")
+
+
+def test_a_sentence_names_the_paper_s_sides_and_the_dataset_once():
+    r = claims.frame([claims.row("CSS beats RRNN (CMU)", "Table 1(a)", "cmu", "MoF25", "CSS (ours)", "RRNN (ours)",
+                                 paper_difference=0.2, paper_over="printed averages",
+                                 srnn8=dict(difference=0.1, ci_low=0.0, ci_high=0.2, seeds=1, seed_sd=np.nan,
+                                            seed_min=0.1, seed_max=0.1, actions=6, windows=8),
+                                 win256=dict(difference=0.1, ci_low=0.05, ci_high=0.15, seeds=1, seed_sd=np.nan,
+                                             seed_min=0.1, seed_max=0.1, actions=6, windows=256),
+                                 budgets=("1,000", "1,000"), ahead=(0.3, 0.2), notebook="08")])
+    text = claims.sentence(next(r.itertuples()))
+    assert text.startswith("CSS beats RRNN (CMU): the paper has RRNN +0.200 behind CSS (printed averages)")
+    assert "(cmu)" not in text and "(ours)" not in text.split(";")[0]

@@ -222,7 +222,7 @@ def test_exported_predictions_rescore_to_the_table(skelnet_records, tmp_path):
         assert z["prediction"].dtype == np.float32 and z["prediction"].shape[:2] == (8, 25)
         rows = table[(table.method == str(z["method"])) & (table.action == str(z["action"]))
                      & (table.dataset == str(z["dataset"]))]
-        row = rows[rows.seed == "0"] if (rows.seed == "0").any() else rows[rows.seed == "mean"]  # one seed
+        row = rows[rows.seed == "0"] if (rows.seed == "0").any() else rows[rows.seed == "seed 0"]  # one seed
         assert int(z["seed"]) == 0 and path.name.endswith("_seed0.npz")
         assert export.rescore(path)["MoF25"] == pytest.approx(row["value"].iloc[0], rel=STORED, abs=1e-6)
 
@@ -259,7 +259,7 @@ def test_committed_predictions_rescore_to_committed_tables(folder, table, metric
                    & (ours.method == str(z["method"]))]
         if "seed" in ours:  # a file re-scores to its seed's row (or the only row there is)
             own = row[row.seed.astype(str) == str(z["seed"])]
-            row = own if len(own) else row[row.seed.astype(str) == "mean"]
+            row = own if len(own) else row[~row.seed.astype(str).str.fullmatch(r"\d+")]  # its only row
         assert len(row) == 1, path.name
         assert export.rescore(path)[metric] == pytest.approx(row["value"].iloc[0], abs=1e-5), path.name
 
@@ -354,7 +354,10 @@ def test_a_table_of_several_seeds_keeps_each_seed_and_shows_their_mean_and_sprea
         assert by["mean"] == pytest.approx(np.mean(values), abs=1e-12)
         sd = ours[(ours.action == action) & (ours.seed == "mean")]["seed_sd"].iloc[0]
         assert sd == pytest.approx(np.std(values, ddof=1), abs=1e-12) and sd > 0
-    assert len(main_rows(table)) == len(table[table.seed.isin(["mean"])])  # zero-velocity is a mean row
+    assert set(table[table.method == names.ZERO_VELOCITY].seed) == {"no training"}
+    one_seed = table[table.method == names.PER_ACTION]  # the CMU per-action models: seed 0 alone
+    assert len(one_seed) and set(one_seed.seed) == {"seed 0"} and one_seed.seed_sd.isna().all()
+    assert len(main_rows(table)) == len(table[table.seed.isin(["mean", "seed 0", "no training"])])
     md = to_markdown(table, "t")
     assert " ± " in md and "the CSV keeps each seed's row" in md
     paths = export.export_predictions(first, tmp_path / "out", "table1a")

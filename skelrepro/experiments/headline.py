@@ -28,14 +28,15 @@ def skelnet_table(ctx, table: str, iteration: int, protocols: tuple[str, ...],
     the paper.
 
     A method trained with several seeds gets one row per seed (``seed`` = 0, 1, ...) and
-    the mean over them (``seed`` = "mean", the seeds' sample std in ``seed_sd``). The mean
+    the mean over them (``seed`` = "mean", the seeds' sample std in ``seed_sd``); a method
+    of one seed, "seed N"; zero-velocity, "no training" (seed_label). The mean
     rows' average is the mean of the seeds' averages; their std is the std over actions of
     the seed means, its ``seed_sd`` the spread of the seeds' own stds. Returns the table and
     the srnn8 evaluations of the first seed (for predictions and plots). Actions listed in
     ``actions`` but not evaluable get a row saying so.
     """
     runs, avail = ctx.runs(table), ctx.avail
-    rows, per_seed, first = [], {}, {}
+    rows, per_seed, first, seeds_of = [], {}, {}, {}
     for protocol in protocols:
         evals = ctx.results.evaluations(runs, iteration, protocol)
         if protocol == "srnn8":
@@ -46,6 +47,7 @@ def skelnet_table(ctx, table: str, iteration: int, protocols: tuple[str, ...],
                 by_action.setdefault((run.dataset, action, method_of(run)), []).append((run, ev))
         done = set()
         for (dataset, action, method), items in by_action.items():
+            seeds_of.setdefault((dataset, method), set()).update(run.seed for run, _ in items)
             rows += _skelnet_rows(dataset, protocol, action, method, items, metrics, iteration)
             if len(items) > 1:
                 for run, ev in items:
@@ -65,7 +67,8 @@ def skelnet_table(ctx, table: str, iteration: int, protocols: tuple[str, ...],
                               note=f"{action}: not evaluable (test files missing from the data folder)")
                          for m in metrics]
     real = not ctx.synthetic
-    mean = attach_paper(with_aggregates(rows), table, PAPER_METHODS, real_data=real).assign(seed="mean")
+    mean = attach_paper(with_aggregates(rows), table, PAPER_METHODS, real_data=real)
+    mean["seed"] = [seed_label(seeds_of.get((d, m), ())) for d, m in zip(mean["dataset"], mean["method"])]
     if not per_seed:
         return mean.assign(seed_sd=np.nan), first
     seeds = pd.concat([attach_paper(with_aggregates(r), table, PAPER_METHODS, real_data=real).assign(seed=str(s))
@@ -74,6 +77,16 @@ def skelnet_table(ctx, table: str, iteration: int, protocols: tuple[str, ...],
     spread = seeds.groupby(key, sort=False)["value"].std(ddof=1).rename("seed_sd").reset_index()
     mean = mean.merge(spread, on=key, how="left")
     return pd.concat([mean, seeds.assign(seed_sd=np.nan)], ignore_index=True), first
+
+
+def seed_label(seeds) -> str:
+    """What a row of a SkelNet table is, in its ``seed`` column: "mean" over several seeds,
+    "seed N" where one seed trained it, "no training" for zero-velocity; a per-seed row of
+    a multi-seed method says its seed alone ("0", "1", ...)."""
+    seeds = sorted(seeds)
+    if not seeds:
+        return "no training"
+    return "mean" if len(seeds) > 1 else f"seed {seeds[0]}"
 
 
 def regime_note(pooled: bool) -> str:

@@ -80,10 +80,16 @@ def _num(v: float, fmt: str = "+.3f") -> str:
     return "–" if pd.isna(v) else format(v, fmt)
 
 
+def _paper_name(label: str) -> str:
+    """A side as the paper names it: our label less its "(ours)"."""
+    return str(label).removesuffix(" (ours)")
+
+
 def sentence(r) -> str:
     """One row in words."""
     paper = ("the paper draws it without a number for both sides" if pd.isna(r.paper_difference) else
-             f"the paper has {r.worse} {_num(r.paper_difference)} behind {r.better} ({r.paper_over})")
+             f"the paper has {_paper_name(r.worse)} {_num(r.paper_difference)} behind "
+             f"{_paper_name(r.better)} ({r.paper_over})")
     if pd.isna(r.ours_256):
         ours = "we did not measure it"
     else:
@@ -92,7 +98,9 @@ def sentence(r) -> str:
         if r.seeds > 1:
             ours += f", seed sd {_num(r.seed_sd, '.3f')} over {int(r.seeds)} seeds"
     why = f" ({r.why})" if isinstance(r.why, str) and r.why else ""
-    return f"{r.claim} ({r.dataset}): {paper}; {ours}. **{r.verdict}**{why}."
+    named = {"h36m": "H3.6M", "cmu": "CMU"}.get(r.dataset, r.dataset)
+    where = "" if f"({named})" in r.claim else f" ({r.dataset})"  # a claim may name its dataset already
+    return f"{r.claim}{where}: {paper}; {ours}. **{r.verdict}**{why}."
 
 
 def gather(out_dir: str | Path) -> pd.DataFrame:

@@ -97,7 +97,8 @@ def attach_paper(df: pd.DataFrame, table: str, methods: dict[str, str],
 
 def main_rows(df: pd.DataFrame) -> pd.DataFrame:
     """The rows a table shows: a multi-seed table's per-seed rows (``seed`` = 0, 1, ...)
-    left out, its mean rows (``seed`` = "mean", their spread in ``seed_sd``) kept."""
+    left out; its mean rows (``seed`` = "mean", their spread in ``seed_sd``), its rows of one
+    seed ("seed N") and zero-velocity's ("no training") kept."""
     if "seed" not in df:
         return df
     return df[~df["seed"].astype(str).str.fullmatch(r"\d+")]
