@@ -24,6 +24,7 @@ def test_a_window_plays_its_context_then_its_future_as_a_gif(scored, tmp_path):
     path = save_gif(anim, tmp_path, "walking")
     gif = Image.open(tmp_path / "figures" / "walking.gif")
     assert gif.n_frames == 6 + 10 and path.name == "walking.gif"
+    assert gif.size[0] >= 640  # read on a projector
 
 
 def test_a_prediction_of_another_length_is_refused(scored):

@@ -46,16 +46,18 @@ def _logs():
     return {n: pd.DataFrame({"iteration": it, "mse": rng.uniform(0.1, 1.0, len(it))}) for n in names}
 
 
-def test_training_curves_are_small_multiples_with_legends_outside_the_panels():
-    fig = plots.plot_training_curves(_logs(), title="training MSE")
-    titles = [ax.get_title(loc="left") for ax in fig.axes]
-    assert titles == ["h36m, T=25 (long-term)", "h36m, T=10 (short-term)", "cmu, T=25 (long-term)",
-                      "cmu, T=10 (short-term)"]
-    assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()][0] == "walking"
-    _assert_legends_off_the_axes(fig)
-    styles = {(line.get_color(), line.get_marker(), line.get_linestyle())
-              for line in fig.axes[0].get_lines() if line.get_label() and not line.get_label().startswith("_")}
-    assert len(styles) == 11  # eleven actions, eleven looks
+def test_training_curves_are_small_multiples_one_panel_per_run():
+    logs = _logs()
+    fig = plots.plot_training_curves(logs, title="training MSE")
+    shown = [ax for ax in fig.axes if ax.axison]
+    assert len(shown) == len(logs)  # one panel per run, each with its two lines
+    assert all(len(ax.get_lines()) == 2 for ax in shown)
+    assert [ax.get_title() for ax in shown][:3] == ["walking", "eating", "smoking"]
+    assert shown[0].get_ylabel().startswith("h36m, T=25 (long-term)")
+    assert shown[6].get_ylabel() == ""  # the group's second row: named once
+    assert shown[11].get_ylabel().startswith("h36m, T=10 (short-term)")
+    assert all(ax.get_yscale() == "log" for ax in shown)
+    assert all(ax.get_legend() is None for ax in shown)
 
 
 def _split_curve(metric: str | None) -> pd.DataFrame:

@@ -103,3 +103,16 @@ def test_without_the_data_a_missing_record_is_not_trained(tmp_path):
     bare = context("smoke", False, out_dir=str(tmp_path), jobs=1)
     with pytest.raises(StoreError, match=r"records of crnn_curve are missing .* needs the data: run with --data"):
         bare.train("crnn_curve")
+
+
+def test_zero_velocity_s_forecast_is_made_again_where_the_data_is_at_hand(out):
+    """The animations show zero-velocity's frames: with the data they are the last observed
+    frame held, as scoring made them; without it there are none to show."""
+    ctx = context("smoke", None, out_dir=str(out), jobs=1)
+    ev = ctx.reference.zero_velocity("h36m", "eating", "srnn8", 10)
+    assert ev.pred.shape == ev.target.shape
+    assert np.array_equal(ev.pred, np.repeat(ev.pred[:, :1], 10, axis=1))
+    assert np.allclose(ev.pred[:, 0][:, ctx.reference.zero_velocity("h36m", "eating", "srnn8", 10).data.used],
+                       ev.observed[:, -1][:, ev.data.used])
+    assert context("smoke", False, out_dir=str(out), jobs=1).reference.zero_velocity(
+        "h36m", "eating", "srnn8", 10).pred is None

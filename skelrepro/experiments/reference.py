@@ -184,7 +184,10 @@ class Reference:
         windows = StoredWindows(protocol, action, t_out, len(errors), starts)
         if data is not None:  # the windows themselves (their frames, for the animations)
             windows = windows_for(data, action, protocol, t_out)
-        return StoredEvaluation(errors, windows, parts=by_part, data=data)
+        remake = None
+        if data is not None and method == ZERO_VELOCITY:  # its forecast, for the animations
+            remake = lambda: evaluate(data, action, protocol, t_out, zero_velocity, noise).pred  # noqa: E731
+        return StoredEvaluation(errors, windows, parts=by_part, data=data, remake=remake)
 
     # -- small tables of the data ------------------------------------------------------
     def frame(self, dataset: str, what: str, compute, **where) -> pd.DataFrame:

@@ -8,6 +8,7 @@ loads weights or trains.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 from functools import lru_cache
 
 import numpy as np
@@ -29,8 +30,16 @@ class StoredEvaluation:
     windows: object  # eval.protocol.Windows (from the data) or StoredWindows
     parts: dict[str, np.ndarray] = field(default_factory=dict)  # part -> (W, T) (srnn8)
     part_mof: dict[str, np.ndarray] = field(default_factory=dict)  # part -> (W,)
-    pred: np.ndarray | None = None  # (W, T, C) raw, where the record keeps it
+    kept: np.ndarray | None = None  # (W, T, C) raw predictions, where the record keeps them
     data: object = None  # the MotionData the windows come from, where it is at hand
+    remake: Callable[[], np.ndarray] | None = None  # the predictions made again (a method that trains nothing)
+
+    @property
+    def pred(self) -> np.ndarray | None:
+        """(W, T, C) raw predictions: kept in the record, or made again from the data."""
+        if self.kept is None and self.remake is not None:
+            self.kept = self.remake()
+        return self.kept
 
     @property
     def observed(self) -> np.ndarray:

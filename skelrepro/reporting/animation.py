@@ -69,12 +69,16 @@ def animate_window(observed: np.ndarray, target: np.ndarray, predictions: dict[s
     return anim
 
 
+GIF_WIDTH = 640  # pixels at least: what reads on a projector
+
+
 def save_gif(anim: FuncAnimation, out_dir: str | Path, name: str, fps: int = 5) -> Path:
-    """``figures/<name>.gif`` under ``out_dir`` (Pillow; no ffmpeg)."""
+    """``figures/<name>.gif`` under ``out_dir`` (Pillow; no ffmpeg), at least GIF_WIDTH
+    pixels wide (the inline player keeps its small frames)."""
     path = Path(out_dir) / "figures" / f"{name}.gif"
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.gif")
-    anim.save(tmp, writer=PillowWriter(fps=fps), dpi=60)
+    anim.save(tmp, writer=PillowWriter(fps=fps), dpi=max(60, GIF_WIDTH / anim._fig.get_figwidth()))
     tmp.replace(path)
     return Path(display_path(path.resolve()))
 

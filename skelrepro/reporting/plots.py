@@ -215,37 +215,43 @@ def _log_tick(value: float, _pos=None) -> str:
     return f"{value:g}" if mantissa in (1, 2, 3, 5) else ""
 
 
+TRAINING_COLUMNS = 6  # panels per row of the training curves' small multiples
+
+
 def plot_training_curves(logs: dict[str, pd.DataFrame], title: str = "") -> plt.Figure:
-    """Training MSE of each run (``logs``: 'dataset/action T=t' -> its log), one panel per
-    dataset and horizon, one line per action (the same action in the same style in every
-    panel), each panel's legend outside it, so that no legend covers a curve."""
+    """Training MSE of each run (``logs``: 'dataset/action T=t' -> its log) as small
+    multiples: one panel per run, titled by its action, the panels of one dataset and
+    horizon together (rows of at most TRAINING_COLUMNS, the group named on the first), all
+    on one log scale so that panels compare at a glance."""
     groups: dict[str, dict[str, pd.DataFrame]] = {}
     for name, log in logs.items():
         group, label = _run_group(name)
         groups.setdefault(group, {})[label] = log
     groups = groups or {"": {}}
-    styles = row_styles(label for runs in groups.values() for label in runs)
-    fig, axes = plt.subplots(len(groups), 1, figsize=(7.5, 0.6 + 2.4 * len(groups)), squeeze=False,
-                             sharex=True, layout="constrained")
-    for ax, (group, runs) in zip(axes[:, 0], groups.items()):
-        for label, log in runs.items():
-            s = styles[label]
-            ax.plot(log["iteration"], log["mse"], lw=0.6, color=s["color"], alpha=0.25)
+    rows = [(group, list(runs.items())[i:i + TRAINING_COLUMNS]) for group, runs in groups.items()
+            for i in range(0, max(len(runs), 1), TRAINING_COLUMNS)]
+    cols = min(TRAINING_COLUMNS, max(len(r) for _, r in rows) or 1)
+    fig, axes = plt.subplots(len(rows), cols, figsize=(1.9 * cols + 0.6, 0.7 + 1.55 * len(rows)), squeeze=False,
+                             sharex=True, sharey=True, layout="constrained")
+    named = set()
+    for axrow, (group, runs) in zip(axes, rows):
+        for ax in axrow[len(runs):]:
+            ax.axis("off")
+        for ax, (label, log) in zip(axrow, runs):
+            ax.plot(log["iteration"], log["mse"], lw=0.5, color="C0", alpha=0.25)
             smooth = log["mse"].rolling(SMOOTH_LOGS, min_periods=1, center=True).mean()
-            ax.plot(log["iteration"], smooth, label=label, lw=1.2, color=s["color"],
-                    linestyle=s["linestyle"], marker=s["marker"], ms=3, markevery=0.1)
-        ax.set_yscale("log")
-        ax.yaxis.set_major_formatter(FuncFormatter(_log_tick))
-        ax.yaxis.set_minor_formatter(FuncFormatter(_log_tick))
-        ax.set_ylabel("training MSE\n(normalized)", fontsize=8)
-        ax.tick_params(which="both", labelsize=7)
-        if group:
-            ax.set_title(group, fontsize=9, loc="left")
-        if runs:
-            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False,
-                      ncol=1 if len(runs) <= 8 else 2, borderaxespad=0.0)
-    axes[-1, 0].set_xlabel(f"iteration (lines: running mean over {SMOOTH_LOGS} logged batches; "
-                           "faint: each logged batch)", fontsize=8)
+            ax.plot(log["iteration"], smooth, lw=1.1, color="C0")
+            ax.set_title(label, fontsize=8)
+            ax.tick_params(which="both", labelsize=6, labelleft=True, labelbottom=True)
+        if group and group not in named:
+            axrow[0].set_ylabel(f"{group}\ntraining MSE", fontsize=7)
+            named.add(group)
+    ax0 = axes[0, 0]
+    ax0.set_yscale("log")
+    ax0.yaxis.set_major_formatter(FuncFormatter(_log_tick))
+    ax0.yaxis.set_minor_formatter(FuncFormatter(_log_tick))
+    fig.supxlabel(f"iteration (line: running mean over {SMOOTH_LOGS} logged batches; faint: each logged batch; "
+                  "MSE in normalized space)", fontsize=8)
     fig.suptitle(title, fontsize=10)
     return fig
 
@@ -357,22 +363,22 @@ def plot_part_grid(curves: dict[str, dict[str, dict[str, np.ndarray]]], title: s
     actions = list(curves)
     methods = list(curves[actions[0]])
     parts = list(curves[actions[0]][methods[0]])
-    fig, axes = plt.subplots(len(actions), len(parts), figsize=(2.6 * len(parts), 1.9 * len(actions) + 0.6),
+    fig, axes = plt.subplots(len(actions), len(parts), figsize=(3.2 * len(parts), 2.4 * len(actions) + 0.8),
                              squeeze=False, sharex=True, layout="constrained")
     styles = line_styles(methods)
     for row, action in zip(axes, actions):
         for ax, part in zip(row, parts):
             for m in methods:
                 c = curves[action][m][part]
-                ax.plot((np.arange(len(c)) + 1) * 40, c, label=m, lw=1, color=styles[m]["color"],
+                ax.plot((np.arange(len(c)) + 1) * 40, c, label=m, lw=1.4, color=styles[m]["color"],
                         linestyle=styles[m]["linestyle"])
-            ax.tick_params(labelsize=6)
-        row[0].set_ylabel(action, fontsize=8)
+            ax.tick_params(labelsize=8)
+        row[0].set_ylabel(action, fontsize=10)
     for ax, part in zip(axes[0], parts):
-        ax.set_title(part.replace("_", " "), fontsize=8)
+        ax.set_title(part.replace("_", " "), fontsize=10)
     for ax in axes[-1]:
-        ax.set_xlabel("ms", fontsize=7)
-    _figure_legend(fig, axes[0][0], fontsize=8)  # below the panels
+        ax.set_xlabel("ms", fontsize=9)
+    _figure_legend(fig, axes[0][0], fontsize=10)  # below the panels
     fig.suptitle(title, fontsize=10)
     return fig
 
@@ -460,6 +466,7 @@ def plot_split_curves(curve: pd.DataFrame, reference: str, title: str = "",
             else:
                 ax.plot(grp.iteration, grp.value, lw=1, ms=4, label=label, **styles[label])
         ax.set_title(SPLIT_NAMES.get(split, split))
+        ax.tick_params(labelleft=True)  # every panel keeps its tick labels, shared scale or not
     ylabels = [f"{name} (rad), {'validation' if s == 'val' else 'training' if s == 'train' else s}"
                for s in splits]
     return _iteration_panels(fig, axes[0], title, ylabels)
