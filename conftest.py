@@ -28,8 +28,11 @@ def pytest_sessionfinish(session, exitstatus):
 
 def pytest_collection_modifyitems(config, items):
     """Every notebook cell nbval collects is of the ``notebook`` tier, and all of them run on
-    one worker, in order (06 reads every other notebook's tables)."""
+    one worker, in order (06 reads every other notebook's tables); every test that reads the
+    real data (the ``real_root`` fixture) is of the ``realdata`` tier."""
     for item in items:
+        if "real_root" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.realdata)
         if item.path.suffix == ".ipynb":
             item.add_marker(pytest.mark.notebook)
             item.add_marker(pytest.mark.xdist_group("notebooks"))

@@ -33,6 +33,7 @@ def test_batches_gathered_on_a_device_are_the_hosts(synthetic_root):
         assert acts == acts_there
 
 
+@pytest.mark.slow
 def test_the_device_path_trains_every_loop_to_the_same_weights(synthetic_root, tmp_path):
     """"cpu:0" takes the accelerator branches (device-side batches and noise) on the CPU."""
     did = data_id(synthetic_root)
