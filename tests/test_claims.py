@@ -96,9 +96,11 @@ def test_the_ledger_gathers_every_notebook_and_the_readme_block_follows_it(tmp_p
     assert claims.counts(ledger) == {"holds": 1, "contradicted": 0, "unresolved": 1, "under-trained": 0,
                                      "not measured": 1}
     assert "**holds**" in claims.sentence(next(ledger.itertuples()))
-    md = claims.to_markdown(ledger)
-    assert ("3 comparisons the paper draws: 1 holds, 0 are contradicted, 1 is unresolved, 0 are "
-            "under-trained at this budget and 1 is not measured") in md
+    whole = claims.page(ledger)
+    assert len(whole) == len(claims.catalogue()) + 3  # the three rows name no catalogue entry
+    md = claims.page_markdown(whole)
+    assert md.startswith("# Every claim of the paper, judged") and "## Table 3" in md
+    assert f"{len(whole)} claims: **1 holds, 0 are contradicted, 1 is unresolved" in md
     readme = f"# x\n\n{claims.README_BEGIN}\nSTALE\n{claims.README_END}\n\nrest\n"
     new = claims.with_glance(readme, ledger)
     assert "STALE" not in new and new.endswith("rest\n")
@@ -191,3 +193,54 @@ def test_a_sentence_names_the_paper_s_sides_and_the_dataset_once():
     text = claims.sentence(next(r.itertuples()))
     assert text.startswith("CSS beats RRNN (CMU): the paper has RRNN +0.200 behind CSS (printed averages)")
     assert "(cmu)" not in text and "(ours)" not in text.split(";")[0]
+
+
+def test_every_catalogue_entry_names_a_comparison_some_notebook_draws():
+    """A typo in the catalogue's ``ledger`` column would leave a measured claim 'not
+    measured' on the page: each name must be one a notebook's ledger rows carry."""
+    from skelrepro.experiments import baselines, skeltnet, studies
+    from skelrepro.experiments.plan import NOISE_LEVELS
+    drawn = {*studies.CLAIMS, *skeltnet.CLAIMS, *baselines.CLAIMS,
+             "branches lower the error (long-term eating, Figure 2)"}
+    drawn |= {f"SkelNet {'beats' if kind == 'beats' else 'is comparable with'} {m} under noise {level}"
+              for level in NOISE_LEVELS for m, _, kind in baselines.NOISE_CLAIMS}
+    drawn |= {f"{claim} ({NOISE_LEVELS[0]} to {NOISE_LEVELS[-1]})" for claim in baselines.CHANGE_CLAIMS}
+    cat = claims.catalogue()
+    named = set(cat.ledger) - {""}
+    assert named <= drawn, sorted(named - drawn)
+    assert len(named) >= 30 and (cat.unmeasured != "").sum() < len(cat)
+
+
+def test_the_page_sets_each_catalogue_claim_beside_the_row_that_measures_it():
+    cat = claims.catalogue()
+    entry = cat[cat.id == "t3_branches_help_cmu"].iloc[0]
+    ledger = claims.frame([_row(entry.ledger, dataset="cmu"), _row(entry.ledger, dataset="h36m", lo=-0.02)])
+    whole = claims.page(ledger, cat)
+    line = whole[whole.id == "t3_branches_help_cmu"].iloc[0]
+    assert line.verdict == "holds" and line.ours_256 == pytest.approx(0.1) and line.notebook == "02"
+    assert whole[whole.id == "t3_branches_help_h36m"].iloc[0].verdict == "unresolved"
+    assert whole[whole.id == "t1a_skeltnet_beats_css_h36m"].iloc[0].why.startswith("Skel-TNet is trained short-term only")
+    unmeasured = whole[whole.id == "t3_lrelu_helps_h36m"].iloc[0]
+    assert unmeasured.verdict == "not measured" and "not in this results folder's ledger yet" in unmeasured.why
+    assert len(whole) == len(cat)  # every ledger row here names an entry
+
+
+class _Scored:
+    def __init__(self, errors, starts):
+        self.errors, self.windows = errors, type("Windows", (), {"starts": starts})()
+
+
+def test_a_change_of_a_gap_is_a_gap_between_two_sums_of_errors():
+    """summed: (CSS - SkelNet) at the top noise level minus at the bottom one, window by
+    window, is the gap from SkelNet(hi) + CSS(lo) to CSS(hi) + SkelNet(lo)."""
+    from skelrepro.eval.compare import gap, side, summed
+    rng = np.random.default_rng(0)
+    starts = np.arange(256)
+    e = {k: rng.uniform(0.5, 1.5, (256, 25)) for k in ("sk_lo", "sk_hi", "cs_lo", "cs_hi")}
+    s = {k: side({("h36m", "walking"): _Scored(v, starts)}) for k, v in e.items()}
+    g = gap(summed(s["sk_hi"], s["cs_lo"]), summed(s["cs_hi"], s["sk_lo"]))
+    by_hand = ((e["cs_hi"] - e["sk_hi"]) - (e["cs_lo"] - e["sk_lo"])).mean()
+    assert g["difference"] == pytest.approx(by_hand, abs=1e-12) and g["ci_low"] < by_hand < g["ci_high"]
+    moved = side({("h36m", "walking"): _Scored(e["sk_lo"], starts + 1)})
+    with pytest.raises(ValueError, match="different windows"):
+        summed(s["sk_hi"], moved)

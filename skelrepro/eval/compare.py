@@ -8,6 +8,8 @@ sides have: > 0 means the order the paper claims.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from skelrepro.eval.evaluation import Evaluation
@@ -21,6 +23,31 @@ def side(*per_seed: dict) -> Side:
     for evals in per_seed:
         for key, ev in evals.items():
             out.setdefault(key, []).append(ev)
+    return out
+
+
+@dataclass(frozen=True)
+class Summed:
+    """Two evaluations on the same windows, their errors added (see summed)."""
+    errors: np.ndarray
+    windows: object
+
+
+def summed(a: Side, b: Side) -> Side:
+    """Window by window, the errors of ``a`` plus those of ``b`` (seed by seed; a side of
+    one seed serves every seed of the other), on the actions both have. A gap between two
+    sums is a difference of differences with the same paired bootstrap: how a gap changes
+    from one noise level to another, on the same windows."""
+    out: Side = {}
+    for key in sorted(set(a) & set(b)):
+        n = max(len(a[key]), len(b[key]))
+        if len(a[key]) not in (1, n) or len(b[key]) not in (1, n):
+            raise ValueError(f"{key}: {len(a[key])} and {len(b[key])} seeds cannot be paired")
+        pairs = [(a[key][min(i, len(a[key]) - 1)], b[key][min(i, len(b[key]) - 1)]) for i in range(n)]
+        for x, y in pairs:
+            if not np.array_equal(x.windows.starts, y.windows.starts):
+                raise ValueError(f"{key}: the two sides were scored on different windows")
+        out[key] = [Summed(x.errors + y.errors, x.windows) for x, y in pairs]
     return out
 
 

@@ -12,15 +12,16 @@ from __future__ import annotations
 
 from functools import partial
 
+import numpy as np
 import pandas as pd
 import torch
 
 from skelrepro.data.io import DataError
 from skelrepro.data.specs import get_spec
-from skelrepro.eval.compare import side
+from skelrepro.eval.compare import gap, side, summed
 from skelrepro.eval.metrics import LONG_METRICS, SHORT_METRICS, TABLE2_METRICS, horizon_frame
 from skelrepro.eval.protocol import SOURCE_LEN
-from skelrepro.experiments.claims import Method, compare
+from skelrepro.experiments.claims import Method, compare, printed_number
 from skelrepro.experiments.context import Context
 from skelrepro.experiments.evaldata import eval_data, split_curve
 from skelrepro.experiments.records import first_frames  # noqa: F401  (exercise 8.2 reads it here)
@@ -35,6 +36,7 @@ from skelrepro.experiments.skeltnet import skeltnet_evaluations
 from skelrepro.models import css
 from skelrepro.models.nearest import GRID_K, GRID_MATCH, Choice, choose, validation_grid
 from skelrepro.models.registry import get_family
+from skelrepro.reporting import claims as ledger
 from skelrepro.reporting.export import export_predictions
 from skelrepro.reporting.names import BASELINES as BASELINE_NAMES
 from skelrepro.reporting.names import METHOD, NEAREST, ZERO_VELOCITY
@@ -342,4 +344,57 @@ def noise_ledger_rows(ctx: Context, noisy: dict[str, dict], skelnet: dict[str, d
             rows.append(compare(claim, "Table 4", dataset, f"noise {level}", ours, other, zero, "09",
                                 why=why, kind=kind, paper_note=T4_CMU_NOTE if dataset == "cmu" else "",
                                 real_data=not ctx.synthetic))
+    return rows + noise_change_rows(ctx, noisy, skelnet)
+
+
+# How SkelNet's gap to CSS moves from the lowest noise level to the highest, on the same
+# windows. Of one table the paper says that the margins "are not increased as variance goes
+# up" and that SkelNet is "slightly more robust": one difference of differences, (CSS -
+# SkelNet) at the top level minus the same at the bottom one, judged as each claim reads it.
+CHANGE_CLAIMS = {
+    "SkelNet's error grows less with noise than CSS's": "beats",
+    "the margin to CSS does not grow with noise": "no better",
+}
+
+
+def noise_change_rows(ctx: Context, noisy: dict[str, dict], skelnet: dict[str, dict]) -> list[dict]:
+    """The two Table 4 claims on how the gap to CSS changes with noise, as ledger rows:
+    compare.summed makes the change one paired gap between two sums of errors."""
+    lo, hi = NOISE_LEVELS[0], NOISE_LEVELS[-1]
+    css = OURS["CSS"]
+    trained = "CSS" in ctx.profile.noise_baselines
+    rows = []
+    for dataset in (d for d in ("h36m", "cmu") if ctx.avail.get(d)):
+        def pick(s, d=dataset):
+            return {k: v for k, v in s.items() if k[0] == d}
+        sk = {lv: {pr: pick(side(ev[("std", METHOD, lv)])) for pr, ev in skelnet.items()} for lv in (lo, hi)}
+        cs = {lv: {pr: pick(side(ev[(css, lv)])) for pr, ev in noisy.items() if (css, lv) in ev}
+              for lv in (lo, hi)}
+        zv = {pr: pick(side(ev[(ZV, hi)])) for pr, ev in noisy.items() if (ZV, hi) in ev}
+        paper = np.nan
+        if not ctx.synthetic:
+            printed = {(m, lv): printed_number("table4", dataset, m, "average", f"noise {lv}")
+                       for m in ("SkelNet", "CSS") for lv in (lo, hi)}
+            if all(v is not None for v in printed.values()):
+                paper = ((printed[("CSS", hi)] - printed[("SkelNet", hi)])
+                         - (printed[("CSS", lo)] - printed[("SkelNet", lo)]))
+        why = "" if trained else f"CSS is not trained under noise in the {ctx.profile.name} profile"
+        for claim, kind in CHANGE_CLAIMS.items():
+            gaps, ahead = {}, (np.nan, np.nan)
+            for pr in ("srnn8", "win256") if trained else ():
+                if all(pr in s for s in (cs[lo], cs[hi], sk[lo], sk[hi])):
+                    # the gap from the first sum to the second is the change of (CSS - SkelNet)
+                    grows = (summed(sk[hi][pr], cs[lo][pr]), summed(cs[hi][pr], sk[lo][pr]))
+                    better, worse = grows if kind == "beats" else grows[::-1]
+                    gaps[pr] = gap(better, worse)
+            if trained and "win256" in zv and "win256" in cs[hi]:
+                ahead = (gap(sk[hi]["win256"], zv["win256"])["difference"],
+                         gap(cs[hi]["win256"], zv["win256"])["difference"])
+            rows.append(ledger.row(
+                f"{claim} ({lo} to {hi})", "Table 4", dataset, f"noise {lo} to {hi}", METHOD, css,
+                paper_difference=paper if kind == "beats" else -paper,
+                paper_over="" if np.isnan(paper) else "printed averages, all actions",
+                srnn8=gaps.get("srnn8"), win256=gaps.get("win256"),
+                budgets=(f"SkelNet {ctx.profile.study_iterations:,} (Table 4's budget)", budget_note(ctx, "CSS")),
+                ahead=ahead, notebook="09", why=why, kind=kind))
     return rows

@@ -31,7 +31,7 @@ def paper_gap(table: str, dataset: str, better: str | None, worse: str | None,
     metrics (Table 2's horizons) is averaged."""
     if better is None or worse is None:
         return np.nan, ""
-    look = lambda method, action: _printed(table, dataset, method, action, metric)  # noqa: E731
+    look = lambda method, action: printed_number(table, dataset, method, action, metric)  # noqa: E731
     pairs = [(look(better, a), look(worse, a)) for a in actions]
     if actions and all(b is not None and w is not None for b, w in pairs):
         return float(np.mean([w - b for b, w in pairs])), f"our {len(actions)} actions"
@@ -83,13 +83,13 @@ def paper_margin(table: str, dataset: str, method: str | None, actions: list[str
     them."""
     if method is None or not actions or len(zero_srnn8) != len(actions):
         return np.nan
-    printed = [_printed(table, dataset, method, a, metric) for a in actions]
+    printed = [printed_number(table, dataset, method, a, metric) for a in actions]
     if any(v is None for v in printed):
         return np.nan
     return level(zero_srnn8, frames) - float(np.mean(printed))
 
 
-def _printed(table: str, dataset: str, method: str, action: str, metric: str | tuple[str, ...]) -> float | None:
+def printed_number(table: str, dataset: str, method: str, action: str, metric: str | tuple[str, ...]) -> float | None:
     """The paper's number for ``method`` on ``action`` (a tuple of metrics: their mean);
     None where it prints none."""
     values = [paper_numbers.lookup(table, dataset, method, action, m)

@@ -190,10 +190,12 @@ def export(ctx: Context, evals: dict, t_out: int) -> list:
     return export_predictions(pairs, ctx.out_dir, table, method=OURS["Skel-TNet"])
 
 
-# claim -> (better, worse, paper table): Table 1(b)'s against SkelNet, Table 5's two losses,
-# Table 6's ablations; each on both datasets
+# claim -> (better, worse, paper table[, kind]): Table 1(b)'s against SkelNet, Table 5's
+# components and losses, Table 6's ablations; each on both datasets
 CLAIMS = {
     "Skel-TNet beats SkelNet (short-term)": ("Skel-TNet", "SkelNet", "Table 1(b)"),
+    "SkelNet is comparable with the C-RNN": ("SkelNet", "C-RNN", "Table 5", "comparable"),
+    "Skel-TNet beats the C-RNN": ("Skel-TNet", "C-RNN", "Table 5"),
     "the converging loss beats the sampling-based loss": ("C-RNN", "C-RNN (sampling-based loss)", "Table 5"),
     "Skel-TNet beats w/o T": ("Skel-TNet", "w/o T", "Table 6"),
     "Skel-TNet beats w/o S": ("Skel-TNet", "w/o S", "Table 6"),
@@ -220,10 +222,10 @@ def ledger_rows(ctx: Context, evals: dict[str, dict]) -> list[dict]:
     paper = {AVERAGE: "w/o M"}
     zero = sides(ZV)
     rows = []
-    for claim, (better, worse, table) in CLAIMS.items():
+    for claim, (better, worse, table, *kind) in CLAIMS.items():
         for dataset in (d for d in ("h36m", "cmu") if ctx.avail.get(d)):
             b, w = (Method(OURS[k], paper.get(k, k), _side_budget(ctx, k), sides(k)) for k in (better, worse))
-            rows.append(compare(claim, table, dataset, "MoF10", b, w, zero, "04",
+            rows.append(compare(claim, table, dataset, "MoF10", b, w, zero, "04", kind=(kind or ["beats"])[0],
                                 real_data=not ctx.synthetic))
     return rows
 

@@ -137,7 +137,9 @@ def paper_layout(df: pd.DataFrame, dataset: str, protocol: str = "srnn8") -> pd.
 
 
 def write_ledger(ctx) -> pd.DataFrame:
-    """The claims ledger from every notebook's ``claims_<NN>`` table: ``claims.csv|md``."""
+    """The claims ledger from every notebook's ``claims_<NN>`` table as ``claims.csv``, and
+    the one page of every claim of the catalogue as ``claims.md`` (reporting.claims.page)."""
     df = claims.gather(ctx.out_dir)
-    write_frame(df, "claims", ctx.out_dir, ctx.provenance("claims"), markdown=claims.to_markdown(df))
+    write_frame(df, "claims", ctx.out_dir, ctx.provenance("claims"),
+                markdown=claims.page_markdown(claims.page(df)))
     return df

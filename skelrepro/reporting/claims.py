@@ -1,8 +1,9 @@
 """The claims ledger: one row per comparison the paper draws, with its verdict here.
 
 Each notebook writes the comparisons it can measure as ``tables/claims_<NN>.csv`` (rows
-built by ``row``); the summary notebook gathers them into ``tables/claims.csv|md`` from
-the tables alone, and the README's "claims at a glance" is generated from that.
+built by ``row``); the summary notebook gathers them into ``tables/claims.csv`` from the
+tables alone, and sets every claim of the catalogue beside them in ``tables/claims.md``
+(``page``): the README's "claims at a glance" is generated from the two.
 """
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from skelrepro.data.io import DataError
-from skelrepro.eval.compare import BAND, KINDS, VERDICTS, readings_disagree, verdict
+from skelrepro.eval.compare import KINDS, VERDICTS, readings_disagree, verdict
 
 COLUMNS = ["claim", "kind", "table", "dataset", "metric", "better", "worse", "paper_difference", "paper_over",
            "ours_8", "ours_256", "ci_low", "ci_high", "seeds", "seed_sd", "seed_min", "seed_max",
@@ -23,7 +24,7 @@ README_BEGIN, README_END = "<!-- claims:begin -->", "<!-- claims:end -->"
 
 CATALOGUE = Path(__file__).with_name("claims_catalogue.csv")
 CATALOGUE_COLUMNS = ["id", "section", "quote", "kind", "dataset", "metric", "side_a", "side_b",
-                     "condition", "paper_a", "paper_b", "note"]
+                     "condition", "paper_a", "paper_b", "note", "ledger", "unmeasured"]
 
 
 def catalogue(path: str | Path = CATALOGUE) -> pd.DataFrame:
@@ -40,6 +41,8 @@ def catalogue(path: str | Path = CATALOGUE) -> pd.DataFrame:
             problems.append(f"kinds {bad} (known: {', '.join(KINDS)})")
         if bad := sorted(set(df["dataset"]) - {"h36m", "cmu", "both"}):
             problems.append(f"datasets {bad}")
+        if bad := sorted(df.id[(df.ledger == "") == (df.unmeasured == "")]):
+            problems.append(f"rows {bad} need either the ledger claim that measures them or why none does")
     if problems:
         raise DataError(f"{path}: " + "; ".join(problems))
     return df
@@ -151,6 +154,61 @@ def view(ledger: pd.DataFrame) -> pd.DataFrame:
     return out[keep]
 
 
+PAGE_COLUMNS = ["section", "id", "quote", "kind", "dataset", "sides", "paper", "ours_8", "ours_256", "ci_low",
+                "ci_high", "verdict", "why", "notebook"]
+
+
+def page(ledger: pd.DataFrame, cat: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Every claim of the catalogue with its verdict: the ledger row that measures it
+    (its ``ledger`` claim on its dataset), else "not measured" and why; then the ledger's
+    rows that no catalogue entry names (so that nothing measured is left out)."""
+    cat = catalogue() if cat is None else cat
+    rows, used = [], set()
+    for c in cat.itertuples():
+        hit = ledger[(ledger.claim == c.ledger) & (ledger.dataset == c.dataset)] if c.ledger else ledger.iloc[:0]
+        paper = f"{c.paper_a} vs {c.paper_b}" if c.paper_a and c.paper_b else ""
+        base = dict(section=c.section, id=c.id, quote=c.quote, kind=c.kind, dataset=c.dataset,
+                    sides=f"{c.side_a} vs {c.side_b}", paper=paper)
+        if len(hit):
+            r = hit.iloc[0]
+            used.add((r.claim, r.dataset))
+            rows.append({**base, "ours_8": r.ours_8, "ours_256": r.ours_256, "ci_low": r.ci_low,
+                         "ci_high": r.ci_high, "verdict": r.verdict, "why": r.why, "notebook": r.notebook})
+        else:
+            why = c.unmeasured or f"its comparison ({c.ledger}) is not in this results folder's ledger yet"
+            rows.append({**base, "verdict": "not measured", "why": why, "notebook": ""})
+    for r in ledger.itertuples():
+        if (r.claim, r.dataset) not in used:
+            rows.append(dict(section=r.table, id="", quote=r.claim, kind=r.kind, dataset=r.dataset,
+                             sides=f"{r.better} vs {r.worse}", paper="", ours_8=r.ours_8, ours_256=r.ours_256,
+                             ci_low=r.ci_low, ci_high=r.ci_high, verdict=r.verdict, why=r.why,
+                             notebook=r.notebook))
+    return pd.DataFrame(rows, columns=PAGE_COLUMNS)
+
+
+def page_markdown(claims_page: pd.DataFrame) -> str:
+    """The one page a reader takes in: the counts, then each claim in the paper's order,
+    grouped as the paper is, in a line: the paper's words, its numbers, ours, the verdict
+    and why."""
+    lines = ["# Every claim of the paper, judged", "",
+             f"{len(claims_page)} claims: **{counted(claims_page)}**.", "",
+             "Each line: the paper's words, its two numbers, ours (worse minus better in mean Euler "
+             "error, radians: > 0 is the paper's order; 256 test windows with the 95% window-bootstrap "
+             "interval, then the paper's 8 windows), the verdict and why. The rule, the glossary (MoF, "
+             "srnn8 and win256, zero-velocity, the verdict words) and the catalogue: docs/claims.md. "
+             "The ledger behind each measured line: `claims.csv`.", ""]
+    for section, grp in claims_page.groupby("section", sort=False):
+        lines += [f"## {section}", ""]
+        for r in grp.itertuples():
+            paper = f"; the paper: {r.paper}" if r.paper else ""
+            ours = ("" if pd.isna(r.ours_256) else
+                    f"; ours {_num(r.ours_256)} [{_num(r.ci_low)}, {_num(r.ci_high)}], {_num(r.ours_8)} on 8")
+            why = f" ({r.why})" if isinstance(r.why, str) and r.why else ""
+            lines.append(f"- “{r.quote}” ({r.dataset}, {r.sides}{paper}){ours}: **{r.verdict}**{why}.")
+        lines.append("")
+    return "\n".join(lines)
+
+
 def markdown_grid(df: pd.DataFrame) -> str:
     """A whole frame as a Markdown table (nothing truncated)."""
     lines = ["| " + " | ".join(map(str, df.columns)) + " |", "|" + "---|" * len(df.columns)]
@@ -158,28 +216,14 @@ def markdown_grid(df: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
-def to_markdown(ledger: pd.DataFrame) -> str:
-    lines = ["# The claims ledger", "",
-             f"{len(ledger)} comparisons the paper draws: {counted(ledger)}.", "",
-             "Differences are worse minus better in mean Euler error (radians) over the horizon, "
-             "averaged over the actions both sides have (> 0: the paper's order). The paper's "
-             "difference is over the same actions where it prints per-action numbers, else over "
-             "its printed all-action averages. The rule (docs/claims.md): a claim counts only "
-             "where its better side is ahead of zero-velocity by at least half the paper's margin "
-             "(else: under-trained at this budget). Then 'beats' holds when the 95% "
-             "window-bootstrap interval on 256 windows, widened to every seed's difference (one "
-             "seed: by the measured seed spread), lies above 0, and is contradicted below; "
-             f"'comparable' holds inside ±{BAND} rad, the paper's printed precision; 'no better' "
-             f"above -{BAND}.", ""]
-    lines += [markdown_grid(view(ledger)), "", "In words:", ""] + [f"- {sentence(r)}" for r in ledger.itertuples()]
-    return "\n".join(lines) + "\n"
-
-
 def glance(ledger: pd.DataFrame) -> str:
-    """The README's block: the verdict counts, then one line per claim (its datasets)."""
+    """The README's block: the catalogue's verdict counts (page), then one line per measured
+    claim of the ledger (its datasets)."""
+    whole = page(ledger)
     lines = [README_BEGIN, "",
-             f"{len(ledger)} comparisons the paper draws, checked on 256 test windows and across "
-             f"seeds: **{counted(ledger)}** ([`results/tables/claims.md`](results/tables/claims.md)).", "",
+             f"{len(whole)} claims of the paper (`skelrepro/reporting/claims_catalogue.csv`): "
+             f"**{counted(whole)}** ([`results/tables/claims.md`](results/tables/claims.md), one line each). "
+             f"The {len(ledger)} comparisons measured here, on 256 test windows and across seeds:", "",
              "| claim | table | verdict per dataset |", "|---|---|---|"]
     for (claim, table), grp in ledger.groupby(["claim", "table"], sort=False):
         per = ", ".join(f"{r.dataset}: {r.verdict}" + (f" ({r.why})" if r.why else "") for r in grp.itertuples())
