@@ -8,7 +8,7 @@ import pytest
 
 from skelrepro.data.manifest import data_id
 from skelrepro.experiments import cmu_gap
-from skelrepro.experiments.evaldata import available, cmu_per_action_actions
+from skelrepro.experiments.context import context
 from skelrepro.experiments.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION,
                                         CMU_GAP_REFERENCE, COMBINED, COMBINED_CHANGES,
                                         COMBINED_PER_ACTION, COMBINED_PER_ACTION_STATS,
@@ -213,7 +213,7 @@ def test_the_cpu_plan_keeps_the_cache_keys_of_the_cached_runs(real_root):
     did = data_id(real_root)
     if did != CPU_PLAN_DATA_ID:
         pytest.skip(f"the digest is of {CPU_PLAN_DATA_ID}; {real_root} is {did}")
-    avail = available(real_root)
+    ctx = context("cpu", str(real_root))  # writes nothing
     plan = [[j.table, j.iterations, list(j.snapshots), [r.key(did) for r in j.runs]]
-            for j in jobs(TABLES, avail, get_profile("cpu"), cmu_per_action_actions(real_root, avail))]
+            for j in jobs(TABLES, ctx.avail, ctx.profile, ctx.own)]
     assert hashlib.sha256(json.dumps(plan, sort_keys=True).encode()).hexdigest() == CPU_PLAN_DIGEST

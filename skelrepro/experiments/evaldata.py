@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from skelrepro.data.check import evaluable_actions, trainable_actions
+from skelrepro.data.check import evaluable_actions
 from skelrepro.data.dataset import load
 from skelrepro.data.io import DataError
 from skelrepro.data.manifest import data_id
@@ -90,14 +90,6 @@ def frame_rate_table(ctx) -> pd.DataFrame:
     kept in the store's reference files."""
     return ctx.reference.frame("data", "frame rate", lambda: frame_rate_table_of(ctx.root, ctx.avail),
                                datasets=list(ctx.avail))
-
-
-def cmu_per_action_actions(root: str | Path, avail: dict[str, list[str]]) -> tuple[str, ...]:
-    """Evaluable CMU actions that have training files of their own."""
-    if "cmu" not in avail:
-        return ()
-    own = set(trainable_actions(CMU, root))
-    return tuple(a for a in avail["cmu"] if a in own)
 
 
 def run_predictor(run: RunConfig, data_id: str, iteration: int, device: str = "cpu"):

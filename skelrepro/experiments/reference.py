@@ -112,7 +112,7 @@ def _read(path: Path, key: str) -> Record:
 
 class Reference:
     """Zero-velocity's and the nearest neighbour's evaluations, the window starts and the
-    nearest neighbour's grid for one context: read from the store, computed from the data
+    small tables of the data for one context: read from the store, computed from the data
     (and written) where the store lacks them and the data is at hand."""
 
     def __init__(self, ctx, store_folder: Path):
