@@ -10,6 +10,8 @@ import torch
 
 import skelrepro.training.scheduler as tr
 from skelrepro.data.manifest import data_id
+from skelrepro.data.specs import get_spec
+from skelrepro.eval.metrics import euler_errors, summarize
 from skelrepro.experiments import headline
 from skelrepro.experiments.context import context
 from skelrepro.experiments.fill import fill
@@ -275,9 +277,21 @@ def test_column_cut_diagnostic_on_committed_cmu_predictions():
     assert set(cut.method) == {names.METHOD, "zero-velocity"} and len(cut) == 2 * len(
         [p for p in paths if str(np.load(p)["method"]) == names.METHOD])
     assert (cut["first 96"] <= cut["every column"] + 1e-12).all()  # fewer dims, less error
-    for _, row in cut[cut.method == "zero-velocity"].iterrows():
-        # the held-still frame rebuilt from the file scores what notebook 01 reports
-        assert row["every column"] == pytest.approx(zv[zv.action == row.action]["value"].iloc[0], abs=1e-5)
+    spec = get_spec("cmu")
+    for path in paths:
+        # the held-still frame rebuilt from the file scores what notebook 01 reports: the
+        # same errors, once stored as the records store them (float16), and the table's six
+        # decimals; at full precision, within float16's relative precision of that
+        z = np.load(path)
+        target, observed = z["ground_truth"].astype(np.float64), z["observed"].astype(np.float64)
+        errors = euler_errors(np.repeat(observed[:, -1:], target.shape[1], axis=1), target,
+                              spec.euler, observed=observed)
+        printed = zv[zv.action == str(z["action"])]["value"].iloc[0]
+        assert summarize(errors.astype(ERROR_DTYPE).astype(np.float64))["MoF25"] == pytest.approx(
+            printed, abs=1e-6)
+        row = cut[(cut.method == "zero-velocity") & (cut.action == str(z["action"]))]
+        if len(row):
+            assert row["every column"].iloc[0] == pytest.approx(printed, rel=2.0 ** -11)
     path = paths[0]
     assert export.rescore(path, columns=117) == export.rescore(path)
 
