@@ -53,7 +53,7 @@ from skelrepro.models.merging import VARIANTS as MERGING_VARIANTS
 from skelrepro.models.merging import Merging
 from skelrepro.models.rrnn import RRNN
 from skelrepro.models.rrnn import VARIANTS as RRNN_VARIANTS
-from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
+from skelrepro.models.skelnet import VARIANTS, ClippedSGD, StackedSkelNet
 from skelrepro.training.runs import TrainConfig
 from skelrepro.training.scheduler import set_threads
 from skelrepro.training.snapshots import forecast
@@ -103,7 +103,7 @@ def skelnet_cases(t: int, b: int) -> dict:
     stacked = {k: StackedSkelNet(VARIANTS["skelnet"], "h36m", k,
                                  [torch.Generator().manual_seed(i) for i in range(k)]) for k in (1, 15)}
     auto = StackedSkelNet(VARIANTS["skelnet"], "h36m", 15, [torch.Generator().manual_seed(i) for i in range(15)])
-    sgd = auto.configure_optimizer(tc)
+    sgd = ClippedSGD(tc.lr, tc.clip, tc.l2)
     return {
         "naive": (1, lambda: naive_iteration(naive, opt, torch.randn(b, 54), torch.randn(b, t, 54))),
         "autograd": (15, lambda: auto.autograd_step(torch.randn(15, b, 50, 54), torch.randn(15, b, t, 54), sgd)),

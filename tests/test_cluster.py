@@ -23,7 +23,7 @@ distributed = pytest.importorskip("distributed", reason="the cluster extra is no
 
 pytestmark = pytest.mark.slow
 
-# three tasks: two SkelNet shapes (stacked groups of their own) and one generic-loop run
+# three tasks: two SkelNet shapes (stacked groups of their own) and one run that trains alone
 RUNS = [RunConfig("h36m", "walking", 10), RunConfig("h36m", "eating", 10, variant="no_branches"),
         RunConfig("h36m", "walking", 10, family="crnn", variant="crnn")]
 

@@ -14,7 +14,7 @@ from skelrepro.data.manifest import data_id
 from skelrepro.data.specs import get_spec
 from skelrepro.experiments import evaldata as ex
 from skelrepro.models.css import CSS, PADDING, VARIANTS, part_counts
-from skelrepro.training.loop import train_run
+from skelrepro.training.loop import TrainRequest, train
 from skelrepro.training.runs import POOLED, RunConfig, snapshot_path
 
 # Fewer filters and a smaller code: the same graph and updates at a fraction of the cost
@@ -223,9 +223,9 @@ def test_a_css_run_resumes_bit_exactly_and_predicts_through_the_seam(synthetic_r
     run = RunConfig("h36m", POOLED, 25, family="css", variant="css_narrow")
     did = data_id(synthetic_root)
     whole, killed = tmp_path / "whole", tmp_path / "killed"
-    train_run(run, synthetic_root, did, 2, cache=whole, checkpoint_every=1, progress=False)
-    train_run(run, synthetic_root, did, 2, cache=killed, checkpoint_every=1, stop_after=1, progress=False)
-    train_run(run, synthetic_root, did, 2, cache=killed, checkpoint_every=1, progress=False)
+    train([run], TrainRequest(synthetic_root, did, 2, cache=whole, checkpoint_every=1, progress=False))
+    train([run], TrainRequest(synthetic_root, did, 2, cache=killed, checkpoint_every=1, stop_after=1, progress=False))
+    train([run], TrainRequest(synthetic_root, did, 2, cache=killed, checkpoint_every=1, progress=False))
     a, b = (torch.load(snapshot_path(run, did, 2, c))["state"] for c in (whole, killed))
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
     log = pd.read_csv(whole / "runs" / run.key(did) / "log.csv")

@@ -22,7 +22,7 @@ from skelrepro.models import crnn
 from skelrepro.models.rrnn import RRNN
 from skelrepro.training import snapshots
 from skelrepro.training.checkpoints import resume_iteration
-from skelrepro.training.loop import train_run
+from skelrepro.training.loop import TrainRequest, train
 from skelrepro.training.runs import (RunConfig, TrainConfig, Upstream, load_for_run, run_seed,
                                      snapshot_path)
 from skelrepro.training.sampler import TrainSampler
@@ -41,11 +41,11 @@ def test_a_killed_crnn_run_resumes_to_the_same_weights(synthetic_root, tmp_path,
     monkeypatch.setitem(crnn.VARIANTS, "crnn", dataclasses.replace(crnn.VARIANTS["crnn"], **CRNN_NARROW))
     did = data_id(synthetic_root)
     whole, killed = tmp_path / "whole", tmp_path / "killed"
-    train_run(CRNN_RUN, synthetic_root, did, 6, cache=whole, checkpoint_every=2, progress=False)
-    train_run(CRNN_RUN, synthetic_root, did, 6, cache=killed, checkpoint_every=2, stop_after=3,
-              progress=False)
+    train([CRNN_RUN], TrainRequest(synthetic_root, did, 6, cache=whole, checkpoint_every=2, progress=False))
+    train([CRNN_RUN], TrainRequest(synthetic_root, did, 6, cache=killed, checkpoint_every=2, stop_after=3,
+              progress=False))
     assert resume_iteration(CRNN_RUN, did, killed) == 2  # iteration 3 was lost with the kill
-    train_run(CRNN_RUN, synthetic_root, did, 6, cache=killed, checkpoint_every=2, progress=False)
+    train([CRNN_RUN], TrainRequest(synthetic_root, did, 6, cache=killed, checkpoint_every=2, progress=False))
     a, b = _state(CRNN_RUN, did, 6, whole), _state(CRNN_RUN, did, 6, killed)
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
     ck = torch.load(killed / "runs" / CRNN_RUN.key(did) / "checkpoint.pt", weights_only=False)
@@ -53,7 +53,7 @@ def test_a_killed_crnn_run_resumes_to_the_same_weights(synthetic_root, tmp_path,
     log = pd.read_csv(whole / "runs" / CRNN_RUN.key(did) / "log.csv")
     assert list(log.columns) == ["iteration", "loss", "mse_forced", "mse_free"]  # both terms logged
     assert (log.loss > 0.1 * log.mse_free + log.mse_forced).all()  # plus the L2 term
-    init = snapshots.build(CRNN_RUN, did, generator=torch.Generator().manual_seed(run_seed(CRNN_RUN, did, 2)))
+    init = snapshots.build(CRNN_RUN, did, generators=[torch.Generator().manual_seed(run_seed(CRNN_RUN, did, 2))])
     assert not torch.equal(a["w_g"], init.w_g)  # it trained
 
 
@@ -62,11 +62,11 @@ def test_a_slow_run_checkpoints_on_wall_time_too(synthetic_root, tmp_path, monke
     monkeypatch.setitem(crnn.VARIANTS, "crnn", dataclasses.replace(crnn.VARIANTS["crnn"], **CRNN_NARROW))
     did = data_id(synthetic_root)
     whole, killed = tmp_path / "whole", tmp_path / "killed"
-    train_run(CRNN_RUN, synthetic_root, did, 4, cache=whole, progress=False)
-    train_run(CRNN_RUN, synthetic_root, did, 4, cache=killed, checkpoint_seconds=0.0, stop_after=3,
-              progress=False)
+    train([CRNN_RUN], TrainRequest(synthetic_root, did, 4, cache=whole, progress=False))
+    train([CRNN_RUN], TrainRequest(synthetic_root, did, 4, cache=killed, checkpoint_seconds=0.0, stop_after=3,
+              progress=False))
     assert resume_iteration(CRNN_RUN, did, killed) == 3  # nothing lost with the kill
-    train_run(CRNN_RUN, synthetic_root, did, 4, cache=killed, progress=False)
+    train([CRNN_RUN], TrainRequest(synthetic_root, did, 4, cache=killed, progress=False))
     a, b = _state(CRNN_RUN, did, 4, whole), _state(CRNN_RUN, did, 4, killed)
     assert all(torch.equal(a[k], b[k]) for k in a)
 
@@ -95,7 +95,7 @@ def test_family_enters_the_key_and_variants_are_checked():
     with pytest.raises(ValueError, match="unknown model family"):
         RunConfig("h36m", "walking", 10, family="nosuch").model
     with pytest.raises(ValueError, match="sets only batch_size"):  # SkelNet's SGD would be ignored
-        train_run(dataclasses.replace(CRNN_RUN, train=TrainConfig(lr=0.5)), ".", "d", 1)
+        train([dataclasses.replace(CRNN_RUN, train=TrainConfig(lr=0.5))], TrainRequest(".", "d", 1))
 
 
 def _merging_run(iteration: int, variant: str = "merging", t_out: int = 10) -> RunConfig:
@@ -111,10 +111,10 @@ def test_merging_trains_on_its_frozen_upstream_snapshots(synthetic_root, tmp_pat
     did = data_id(synthetic_root)
     merging = _merging_run(3, t_out=t_out)
     with pytest.raises(DataError, match="no snapshot of long_prior h36m/walking"):
-        train_run(merging, synthetic_root, did, 4, progress=False)
+        train([merging], TrainRequest(synthetic_root, did, 4, progress=False))
     train_runs([u.run for u in merging.upstream], synthetic_root, did, 3, progress=False)
     before = {k: v.clone() for k, v in snapshots.load_snapshot(merging.upstream[1].run, did, 3).state_dict().items()}
-    train_run(merging, synthetic_root, did, 4, progress=False)
+    train([merging], TrainRequest(synthetic_root, did, 4, progress=False))
     model = snapshots.load_snapshot(merging, did, 4)
     assert set(model.state_dict()) == {"weights", *(f"layers.{i}.{p}" for i in range(6) for p in ("weight", "bias"))}
     assert not torch.equal(model.weights, torch.tensor([0.5, 0.5]))  # it trained
@@ -178,7 +178,7 @@ def test_an_rrnn_run_trains_and_predicts_through_the_seam(synthetic_root, tmp_pa
     monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
     did = data_id(synthetic_root)
     run = RunConfig("h36m", "walking", 10, family="rrnn", variant="rrnn")
-    train_run(run, synthetic_root, did, 2, progress=False)
+    train([run], TrainRequest(synthetic_root, did, 2, progress=False))
     obs = np.random.default_rng(0).normal(size=(3, 50, 54))
     pred = ex.run_predictor(run, did, 2)(obs, 10)
     assert pred.shape == (3, 10, 54) and np.isfinite(pred).all()
@@ -195,16 +195,16 @@ def test_engine_runs_train_on_noisy_observed_frames_and_clean_targets(synthetic_
     seen = []
     loss = RRNN.loss
     monkeypatch.setattr(RRNN, "loss", lambda self, w, *a, **k: (seen.append(w.clone()), loss(self, w, *a, **k))[1])
-    train_run(run, synthetic_root, did, 2, cache=tmp_path / "whole", progress=False)
+    train([run], TrainRequest(synthetic_root, did, 2, cache=tmp_path / "whole", progress=False))
     sampler = TrainSampler(load_for_run(run, synthetic_root), "walking", 10, seed=run_seed(run, did, 0))
     for batch in seen:
         clean = torch.as_tensor(sampler.batch(16), dtype=torch.float32)
         assert torch.equal(batch[:, 50:], clean[:, 50:])  # targets clean
         assert 0.4 < (batch[:, :50] - clean[:, :50]).std() < 0.6  # observed frames noisy
-    train_run(run, synthetic_root, did, 2, cache=tmp_path / "killed", checkpoint_every=1, stop_after=1, progress=False)
-    train_run(run, synthetic_root, did, 2, cache=tmp_path / "killed", checkpoint_every=1, progress=False)
+    train([run], TrainRequest(synthetic_root, did, 2, cache=tmp_path / "killed", checkpoint_every=1, stop_after=1, progress=False))
+    train([run], TrainRequest(synthetic_root, did, 2, cache=tmp_path / "killed", checkpoint_every=1, progress=False))
     a, b = _state(run, did, 2, tmp_path / "whole"), _state(run, did, 2, tmp_path / "killed")
     assert all(torch.equal(a[k], b[k]) for k in a)  # the noise stream resumes too
     merging = dataclasses.replace(_merging_run(1), noise_std=0.1)
     with pytest.raises(ValueError, match="frozen predictions"):
-        train_run(merging, synthetic_root, did, 1, cache=tmp_path / "m", progress=False)
+        train([merging], TrainRequest(synthetic_root, did, 1, cache=tmp_path / "m", progress=False))

@@ -3,6 +3,7 @@ linear forecaster) without touching any module of the package, and takes it thro
 harness's own path: plan, train, resume, evaluate, table."""
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,7 +17,7 @@ from skelrepro.experiments.evaldata import available, evaluate_runs
 from skelrepro.experiments.plan import Job
 from skelrepro.experiments.profiles import get_profile
 from skelrepro.models import registry
-from skelrepro.models.family import Family, Forecaster, dims
+from skelrepro.models.family import Family, Forecaster, ModelConfig, dims
 from skelrepro.reporting.tables import summary_rows, with_aggregates
 from skelrepro.training.checkpoints import resume_iteration
 from skelrepro.training.runs import RunConfig, snapshot_path
@@ -24,7 +25,7 @@ from skelrepro.training.scheduler import train_runs
 
 
 @dataclass(frozen=True)
-class LinearConfig:
+class LinearConfig(ModelConfig):
     observed: int = 10
     lr: float = 0.05
     clip: float = 5.0
@@ -55,8 +56,7 @@ class LinearForecaster(Forecaster):
 
 
 LINEAR = Family("linear", "linear forecaster", {"linear": LinearConfig()}, official_iterations=8,
-                build=lambda config, dataset, t_out, generator, upstream: LinearForecaster(
-                    config, dims(dataset), generator))
+                build=lambda b: LinearForecaster(b.config, dims(b.dataset), b.generator))
 
 
 @pytest.fixture
@@ -100,3 +100,36 @@ def test_a_family_name_is_registered_once(linear_family):
         registry.register(LINEAR)
     with pytest.raises(ValueError, match="unknown model family 'nope'"):
         RunConfig("h36m", "walking", 10, family="nope").model
+
+
+def test_every_built_in_family_keeps_the_contract():
+    for family in registry.FAMILIES.values():
+        family.check()  # raises, naming the family and what it lacks
+
+
+@dataclass(frozen=True)
+class PlainConfig:  # not a ModelConfig
+    observed: int = 10
+
+
+class NoOptimizer(LinearForecaster):
+    configure_optimizer = None
+
+
+def _linear(**changes):
+    return dataclasses.replace(LINEAR, **{"name": "linear2", **changes})
+
+
+@pytest.mark.parametrize("family,why", [
+    (_linear(name="two words"), "must be an identifier"),
+    (_linear(variants={}), "no variants"),
+    (_linear(official_iterations=0), "official_iterations must be a positive int"),
+    (_linear(variants={"plain": PlainConfig()}), "'plain' is not a ModelConfig dataclass"),
+    (_linear(streams={"sampler": 0, "weights": 2}), "no stream for dropout, noise"),
+    (_linear(build=lambda b: NoOptimizer(b.config, dims(b.dataset), b.generator)), "no configure_optimizer"),
+])
+def test_a_family_that_breaks_the_contract_is_refused_when_it_is_added(family, why):
+    with pytest.raises(ValueError, match=why):
+        registry.register(family)
+    assert family.name not in registry.FAMILIES
+

@@ -18,7 +18,7 @@ from skelrepro.experiments.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_A
 from skelrepro.experiments.profiles import PROFILES, get_profile
 from skelrepro.training.runs import RunConfig
 from skelrepro.training.scheduler import train_runs
-from skelrepro.training.stacked import train_group
+from skelrepro.training.loop import TrainRequest, train
 
 AVAIL = {"h36m": ["walking", "eating"], "cmu": ["running"]}
 
@@ -58,7 +58,7 @@ def test_a_zero_budget_is_refused():
 def test_a_snapshot_that_was_not_kept_is_an_error(synthetic_root, tmp_path):
     did = data_id(synthetic_root)
     run = RunConfig("h36m", "walking", 10)
-    train_group([run], synthetic_root, did, 6, cache=tmp_path, progress=False)
+    train([run], TrainRequest(synthetic_root, did, 6, cache=tmp_path, progress=False))
     with pytest.raises(ValueError, match="without keeping a snapshot at 4"):
         train_runs([run], synthetic_root, did, 4, cache=tmp_path, progress=False)
 

@@ -16,18 +16,22 @@ from skelrepro.experiments import headline
 from skelrepro.experiments.context import context
 from skelrepro.experiments.fill import fill
 from skelrepro.experiments.records import ERROR_DTYPE
-from skelrepro.models.skelnet import VARIANTS, StackedSkelNet
+from skelrepro.models.skelnet import VARIANTS, ClippedSGD, StackedSkelNet
 from skelrepro.models.skelnet_backprop import loss_and_grad
 from skelrepro.reporting import export, names
 from skelrepro.training.checkpoints import run_lock
 from skelrepro.training.runs import RunConfig, TrainConfig, snapshot_path
 from skelrepro.training.scheduler import plan_groups, resume_iteration, train_runs
-from skelrepro.training.stacked import train_group
+from skelrepro.training.loop import TrainRequest, train
 
 
 def make(variant, dataset="h36m", k=1, seed=0):
     gens = [torch.Generator().manual_seed(seed + i) for i in range(k)]
-    return StackedSkelNet(VARIANTS[variant], dataset, k, gens)
+    return StackedSkelNet(VARIANTS[variant], dataset, k, gens, TrainConfig())
+
+
+def sgd(train=TrainConfig()):
+    return ClippedSGD(train.lr, train.clip, train.l2)
 
 
 @pytest.mark.parametrize("variant,dataset,params", [
@@ -71,9 +75,9 @@ def test_fast_step_equals_autograd_step():
     obs = torch.randn(2, 16, 50, 54, dtype=torch.float64)
     target = torch.randn(2, 16, 5, 54, dtype=torch.float64)
     dropout = a.draw_dropout(5, 16)
-    a.autograd_step(obs, target, a.configure_optimizer(TrainConfig()), dropout)
+    a.autograd_step(obs, target, sgd(TrainConfig()), dropout)
     loss_and_grad(b, obs, target, TrainConfig().l2, dropout)
-    b.configure_optimizer(TrainConfig()).step(b)
+    sgd(TrainConfig()).step(b)
     for (name, p), q in zip(a.named_parameters(), b.parameters()):
         assert torch.allclose(p, q, rtol=0, atol=1e-14), name
 
@@ -97,7 +101,7 @@ def test_residual_and_branch_structure():
     model = make("skelnet")
     tc = TrainConfig(lr=0.5)
     for _ in range(3):
-        model.sgd_step(torch.randn(1, 16, 50, 54), torch.randn(1, 16, 5, 54), model.configure_optimizer(tc))
+        model.sgd_step(torch.randn(1, 16, 50, 54), torch.randn(1, 16, 5, 54), sgd(tc))
     assert torch.all(model.w1[0][model.mask1 == 0] == 0)  # branches never see other parts' dims
 
 
@@ -105,7 +109,7 @@ def test_per_model_gradient_clip():
     model = make("skelnet", k=2)
     before = [p.detach().clone() for p in model.parameters()]
     target = torch.randn(2, 16, 5, 54) * torch.tensor([100.0, 0.01])[:, None, None, None]
-    model.sgd_step(torch.zeros(2, 16, 50, 54), target, model.configure_optimizer(TrainConfig(lr=1.0, clip=5.0, l2=0.0)))
+    model.sgd_step(torch.zeros(2, 16, 50, 54), target, sgd(TrainConfig(lr=1.0, clip=5.0, l2=0.0)))
     step = [float(sum(((p.detach() - b).reshape(2, -1)[k] ** 2).sum()
                       for p, b in zip(model.parameters(), before)) ** 0.5) for k in range(2)]
     assert step[0] == pytest.approx(5.0, rel=1e-4)  # the big gradient is clipped to norm 5
@@ -120,12 +124,12 @@ def test_stacking_is_invisible_and_resume_is_exact(synthetic_root, tmp_path):
     def weights(cache, run):
         return torch.load(snapshot_path(run, did, 12, cache))["state"]
 
-    train_group(runs, synthetic_root, did, 12, cache=tmp_path / "a", checkpoint_every=4, progress=False)
-    train_group(runs[1:], synthetic_root, did, 12, cache=tmp_path / "b", checkpoint_every=4, progress=False)
-    train_group(runs, synthetic_root, did, 12, cache=tmp_path / "c", checkpoint_every=4,
-                stop_after=10, progress=False)  # "killed" after 10: last checkpoint at 8
+    train(runs, TrainRequest(synthetic_root, did, 12, cache=tmp_path / "a", checkpoint_every=4, progress=False))
+    train(runs[1:], TrainRequest(synthetic_root, did, 12, cache=tmp_path / "b", checkpoint_every=4, progress=False))
+    train(runs, TrainRequest(synthetic_root, did, 12, cache=tmp_path / "c", checkpoint_every=4,
+                stop_after=10, progress=False))  # "killed" after 10: last checkpoint at 8
     assert not snapshot_path(runs[1], did, 12, tmp_path / "c").exists()
-    train_group(runs, synthetic_root, did, 12, cache=tmp_path / "c", checkpoint_every=4, progress=False)
+    train(runs, TrainRequest(synthetic_root, did, 12, cache=tmp_path / "c", checkpoint_every=4, progress=False))
     a, b, c = (weights(tmp_path / x, runs[1]) for x in "abc")
     for key in a:
         assert torch.equal(a[key], b[key]), key  # trained alone == trained stacked
@@ -133,7 +137,7 @@ def test_stacking_is_invisible_and_resume_is_exact(synthetic_root, tmp_path):
     other = weights(tmp_path / "a", runs[0])
     assert not torch.equal(other["w2"], a["w2"])
     quieter = dataclasses.replace(runs[1], noise_std=0.1)
-    train_group([quieter], synthetic_root, did, 12, cache=tmp_path / "d", progress=False)
+    train([quieter], TrainRequest(synthetic_root, did, 12, cache=tmp_path / "d", progress=False))
     assert not torch.equal(weights(tmp_path / "d", quieter)["w2"], a["w2"])  # the noise level acts
     logs = [pd.read_csv(tmp_path / x / "runs" / runs[0].key(did) / "log.csv") for x in "ac"]
     assert logs[0]["iteration"].iloc[0] == 1
@@ -146,9 +150,9 @@ def test_stacked_runs_get_their_own_noise_level(synthetic_root, tmp_path):
     did = data_id(synthetic_root)
     runs = [RunConfig("h36m", "walking", 5, variant="long_prior", noise_std=v) for v in (0.0, 0.3, 0.5)]
     assert len(plan_groups(runs, 1)) == 1  # they do stack
-    train_group(runs, synthetic_root, did, 6, cache=tmp_path / "stacked", progress=False)
+    train(runs, TrainRequest(synthetic_root, did, 6, cache=tmp_path / "stacked", progress=False))
     for run in runs:
-        train_group([run], synthetic_root, did, 6, cache=tmp_path / "alone", progress=False)
+        train([run], TrainRequest(synthetic_root, did, 6, cache=tmp_path / "alone", progress=False))
         stacked, alone = (torch.load(snapshot_path(run, did, 6, tmp_path / c))["state"]
                           for c in ("stacked", "alone"))
         assert all(torch.equal(stacked[n], alone[n]) for n in alone), run.noise_std
@@ -157,12 +161,12 @@ def test_stacked_runs_get_their_own_noise_level(synthetic_root, tmp_path):
 def test_a_run_resumes_whatever_it_is_stacked_with(synthetic_root, tmp_path):
     did = data_id(synthetic_root)
     a, b, c = (RunConfig("h36m", x, 10) for x in ("walking", "eating", "smoking"))
-    train_group([a, b], synthetic_root, did, 8, cache=tmp_path / "x", checkpoint_every=4,
-                stop_after=5, progress=False)  # both checkpointed at 4
+    train([a, b], TrainRequest(synthetic_root, did, 8, cache=tmp_path / "x", checkpoint_every=4,
+                stop_after=5, progress=False))  # both checkpointed at 4
     assert resume_iteration(b, did, tmp_path / "x") == 4
-    train_group([c], synthetic_root, did, 4, cache=tmp_path / "x", progress=False)  # c alone to 4
+    train([c], TrainRequest(synthetic_root, did, 4, cache=tmp_path / "x", progress=False))  # c alone to 4
     train_runs([b, c], synthetic_root, did, 8, cache=tmp_path / "x", progress=False)  # new stack
-    train_group([b], synthetic_root, did, 8, cache=tmp_path / "y", progress=False)
+    train([b], TrainRequest(synthetic_root, did, 8, cache=tmp_path / "y", progress=False))
     for key, value in torch.load(snapshot_path(b, did, 8, tmp_path / "y"))["state"].items():
         assert torch.equal(torch.load(snapshot_path(b, did, 8, tmp_path / "x"))["state"][key], value)
 
@@ -174,9 +178,9 @@ def test_sgd_step_learns_each_models_own_target():
     seed = torch.randn(2, 16, 50, 54) * 0.3
     velocity = torch.tensor([0.05, -0.05])[:, None, None, None, None]
     target = seed[:, :, -1:, :] + velocity[:, 0] * torch.arange(1, 6)[None, None, :, None]
-    first = model.sgd_step(seed, target, model.configure_optimizer(TrainConfig()))[1]
+    first = model.sgd_step(seed, target, sgd(TrainConfig()))[1]
     for _ in range(300):
-        last = model.sgd_step(seed, target, model.configure_optimizer(TrainConfig()))[1]
+        last = model.sgd_step(seed, target, sgd(TrainConfig()))[1]
     assert torch.all(last < 0.7 * first), (first, last)
 
 
@@ -331,14 +335,14 @@ def test_a_trainer_locks_a_run_only_when_it_starts_it(synthetic_root, tmp_path, 
     did, cache = data_id(synthetic_root), tmp_path / "cache"
     first, later = RunConfig("h36m", "walking", 25), RunConfig("h36m", "walking", 10)  # two groups
     started, release, seen = threading.Event(), threading.Event(), {}
-    real = tr.train_group
+    real = tr.train
 
     def slow(runs, *a, **k):
         if runs[0] == first:
             started.set()
             release.wait(60)
         real(runs, *a, **k)
-    monkeypatch.setattr(tr, "train_group", slow)
+    monkeypatch.setattr(tr, "train", slow)
     worker = threading.Thread(target=tr.train_runs, args=([first, later], synthetic_root, did, 2),
                               kwargs={"cache": cache, "progress": False})
     worker.start()

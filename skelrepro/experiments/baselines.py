@@ -14,7 +14,6 @@ from functools import partial
 
 import numpy as np
 import pandas as pd
-import torch
 
 from skelrepro.data.io import DataError
 from skelrepro.data.specs import get_spec
@@ -60,8 +59,7 @@ def parameter_table() -> pd.DataFrame:
             rows.append(dict(method="RRNN", dataset=dataset, part="all (one action's model)",
                              parameters=get_family(family).parameter_count(variant, dataset)))
         family, variant = BASELINES["CSS"]
-        model = get_family(family).build(css.VARIANTS[variant], dataset, LONG,
-                                         torch.Generator().manual_seed(0), ())
+        model = get_family(family).model(variant, dataset, LONG)
         counts = css.part_counts(model)
         rows += [dict(method="CSS", dataset=dataset, part=part, parameters=counts[key])
                  for part, key in (("generator (used at test time)", "generator"),

@@ -111,12 +111,12 @@ def batches(queue: list[Unit], tier=lambda unit: 0, width: int | None = None) ->
             batch = open_batches[key]
             batch.train += unit.train
             batch.record += unit.record
-            if not get_family(sig[0]).stacked and width is not None and len(batch.record) >= width:
+            if not get_family(sig[0]).stacks and width is not None and len(batch.record) >= width:
                 del open_batches[key]
             continue
         batch = Unit(list(unit.train), list(unit.record))
         out.append(batch)
-        if sig is not None and (get_family(sig[0]).stacked or width is None or width > 1):
+        if sig is not None and (get_family(sig[0]).stacks or width is None or width > 1):
             open_batches[key] = batch
     return out
 
@@ -139,7 +139,7 @@ def first_stacks(unit: Unit, did: str, workers: int) -> tuple[Unit, Unit | None]
     rest: each stack's records are then written when that stack is done, not when the last
     of several is."""
     runs = [run for run, _, _ in unit.train]
-    if len(runs) != len(unit.record) or len(runs) == 1 or not get_family(runs[0].family).stacked:
+    if len(runs) != len(unit.record) or len(runs) == 1 or not get_family(runs[0].family).stacks:
         return unit, None
     target = unit.train[0][1]
     groups = plan_groups(runs, 1, {r: done_iterations(r, target, did) for r in runs})

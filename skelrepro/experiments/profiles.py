@@ -116,7 +116,7 @@ PROFILES = {
                      # CSS on 256 windows of every synthetic action: ~1.5 min of CI
                      baseline_protocols=("srnn8",), nearest_grid=((1, 5), (1, 10)),
                      # Table 4's CSS rows would be 6 more CSS runs (~1 min of CI); its
-                     # noise path is the generic loop's, tested on its own (tests/test_engine.py)
+                     # noise path is the loop's, as SkelNet's, tested on its own (tests/test_engine.py)
                      noise_baselines=("RRNN",)),
     # studies: 2,000 iterations per run (1/15 of the paper's), set by compute (~200 runs);
     # the full and w/o-branches rows go on to 3k and 4k, so notebook 05 measures how far

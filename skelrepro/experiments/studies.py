@@ -2,7 +2,7 @@
 
 Both studies are long-term (25 frames) in the headline regime (H3.6M one model per action,
 CMU one pooled model), trained to the profile's study budget. Noise is applied by the
-harness, in training (``training/stacked.py``) and in evaluation (``evaluation.test_noise``), never
+harness, in training (``training/loop.py``) and in evaluation (``evaluation.test_noise``), never
 inside a model, so any predictor can be put through Table 4.
 
 Eight test windows are few: :func:`paired_difference` compares two methods window by

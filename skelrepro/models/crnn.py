@@ -26,7 +26,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from skelrepro.models.family import LRELU_SLOPE, Family, Forecaster, dims
+from skelrepro.models.family import LRELU_SLOPE, Family, Forecaster, ModelConfig, dims
 from skelrepro.models.gru_rollout import GRURollout, Layer, glorot, tf_gru_cell
 
 ITERATIONS = 15_000  # the official driver's budget (per action)
@@ -35,7 +35,7 @@ DECODER = (Layer(), Layer(lrelu=LRELU_SLOPE, dropout=True), Layer())
 
 
 @dataclass(frozen=True)
-class CRNNConfig:
+class CRNNConfig(ModelConfig):
     """One C-RNN configuration. Defaults: the official code's values, except the weight
     of the free-running loss, which is the paper's (docs/protocol.md#c-rnn; where they
     differ: docs/deviations.md)."""
@@ -54,6 +54,7 @@ class CRNNConfig:
     decay_every: int = 10_000
     clip: float = 5.0  # global gradient norm, over every parameter
     bf16: bool = False  # training matmuls in bfloat16 (gru_rollout.py; ours, not the official)
+    KEYED_WHEN_SET = ("bf16",)
 
 
 VARIANTS: dict[str, CRNNConfig] = {
@@ -179,4 +180,4 @@ def parameter_count(config: CRNNConfig, dim: int) -> int:
 
 
 FAMILY = Family("crnn", "C-RNN", VARIANTS, official_iterations=ITERATIONS,
-                build=lambda config, dataset, t_out, generator, upstream: CRNN(config, dims(dataset), generator))
+                build=lambda b: CRNN(b.config, dims(b.dataset), b.generator))

@@ -31,7 +31,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from skelrepro.data.specs import get_spec
-from skelrepro.models.family import Family, Forecaster, dims
+from skelrepro.models.family import Family, Forecaster, ModelConfig, dims
 
 ITERATIONS = 20_000  # the official default (its released checkpoint is 24,000, chosen on the test set)
 PADDING = {"h36m": "same", "cmu": "valid"}  # the official H3.6M and CMU encoders differ only so
@@ -40,7 +40,7 @@ DROPOUT = (0.2, 0.2, 0.5)  # after each of an encoder's three convolutions
 
 
 @dataclass(frozen=True)
-class CSSConfig:
+class CSSConfig(ModelConfig):
     observed: int = 50  # frames of a training window before the 25 targets
     long_frames: int = 49  # the LTE's input: observed frames 0..48 (frame 49 is never in it)
     short_frames: int = 20  # the STE's sliding window
@@ -292,8 +292,7 @@ def part_counts(model: CSS) -> dict[str, int]:
             "dead_logits": (len(model.actions)) * (model.lte.fc.in_features + 1)}
 
 
-def _build(config: CSSConfig, dataset: str, t_out: int, generator, upstream) -> CSS:
-    return CSS(config, dims(dataset), get_spec(dataset).actions, PADDING[dataset], generator)
-
-
-FAMILY = Family("css", "CSS", VARIANTS, build=_build, official_iterations=ITERATIONS, code_version=3)
+FAMILY = Family("css", "CSS", VARIANTS,
+                build=lambda b: CSS(b.config, dims(b.dataset), get_spec(b.dataset).actions,
+                                    PADDING[b.dataset], b.generator),
+                official_iterations=ITERATIONS, code_version=3)

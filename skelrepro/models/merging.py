@@ -31,13 +31,13 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from skelrepro.models.family import LRELU_SLOPE, Family, Forecaster, dims
+from skelrepro.models.family import LRELU_SLOPE, Family, Forecaster, ModelConfig, dims
 
 ITERATIONS = 1_500  # the official README's command (its flag's default is 50,000)
 
 
 @dataclass(frozen=True)
-class MergingConfig:
+class MergingConfig(ModelConfig):
     inputs: tuple[str, ...] = ("skelnet", "crnn")  # the upstream families, in order (P_S, P_T)
     observed: int = 10  # observed frames of a training window
     widths: tuple[int, ...] = (256, 128, 64, 128, 256)
@@ -128,5 +128,4 @@ def parameter_count(config: MergingConfig, t_out: int, dim: int) -> int:
 
 
 FAMILY = Family("merging", "Merging network", VARIANTS, official_iterations=ITERATIONS,
-                build=lambda config, dataset, t_out, generator, upstream: Merging(
-                    config, t_out, dims(dataset), generator, upstream))
+                build=lambda b: Merging(b.config, b.t_out, dims(b.dataset), b.generator, b.upstream))

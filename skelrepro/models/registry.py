@@ -20,7 +20,9 @@ def get_family(name: str) -> Family:
 
 
 def register(family: Family) -> None:
-    """Add a family (an extension, or a test's); its name must be new."""
+    """Add a family (an extension, or a test's): its name must be new, and it must keep the
+    contract (Family.check; tests/test_family.py holds the built-in ones to it)."""
     if family.name in FAMILIES:
         raise ValueError(f"model family {family.name!r} is registered already")
+    family.check()
     FAMILIES[family.name] = family

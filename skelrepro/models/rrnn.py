@@ -22,7 +22,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from skelrepro.models.family import Family, Forecaster, dims
+from skelrepro.models.family import Family, Forecaster, ModelConfig, dims
 from skelrepro.models.gru_rollout import GRURollout, Layer, glorot, tf_gru_cell
 
 ITERATIONS = 100_000  # the official driver's default
@@ -30,7 +30,7 @@ DECODER = (Layer(),)  # the linear output projection
 
 
 @dataclass(frozen=True)
-class RRNNConfig:
+class RRNNConfig(ModelConfig):
     observed: int = 50  # frames of a training window before the targets (encoder 49 + seed)
     hidden: int = 1024
     one_hot: int = 1  # width of the action code appended to the pose (SA: 1; 0: omitted)
@@ -41,6 +41,7 @@ class RRNNConfig:
     decay_every: int = 10_000
     clip: float = 5.0
     bf16: bool = False  # training matmuls in bfloat16 (gru_rollout.py; ours, not the official)
+    KEYED_WHEN_SET = ("bf16",)
 
 
 VARIANTS: dict[str, RRNNConfig] = {
@@ -113,4 +114,4 @@ def parameter_count(config: RRNNConfig, dim: int) -> int:
 
 
 FAMILY = Family("rrnn", "RRNN", VARIANTS, official_iterations=ITERATIONS,
-                build=lambda config, dataset, t_out, generator, upstream: RRNN(config, dims(dataset), generator))
+                build=lambda b: RRNN(b.config, dims(b.dataset), b.generator))

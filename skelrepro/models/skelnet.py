@@ -26,7 +26,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from skelrepro.data.parts import Partition, get_partition
-from skelrepro.models.family import LRELU_SLOPE, Family
+from skelrepro.models.family import LRELU_SLOPE, Build, Family, ModelConfig
 from skelrepro.models.skelnet_backprop import loss_and_grad
 
 ITERATIONS = 30_000  # the official code's budget (per model)
@@ -34,9 +34,9 @@ INIT_SCALE = 0.04  # every weight and bias ~ U(-0.04, 0.04), as the official cod
 
 
 @dataclass(frozen=True)
-class SkelNetConfig:
+class SkelNetConfig(ModelConfig):
     """One SkelNet variant. Defaults = what the official code ran (docs/protocol.md#skelnet,
-    docs/deviations.md)."""
+    docs/deviations.md). Its optimisation is the run's (``RunConfig.train``)."""
 
     partition: str = "five"  # a name in parts.py: five / ud / lr / whole (no branches)
     branch_dims: tuple[int, int, int] = (128, 256, 128)  # paper text: (64, 128, 64)
@@ -46,6 +46,7 @@ class SkelNetConfig:
     residual: bool = True
     long_prior: int = 0  # S > 0 adds the long-prior branch over the last S frames
     prior_dims: tuple[int, int, int] = (1024, 512, 256)
+    KEYED_WHEN_SET = ("observed",)
 
 
 # The named configurations of the paper's ablations (Table 3) and of docs/deviations.md.
@@ -81,14 +82,16 @@ class StackedSkelNet(nn.Module):
     """K SkelNets of one configuration; inputs and outputs carry a leading K axis."""
 
     def __init__(self, config: SkelNetConfig, dataset: str, k: int,
-                 generators: list[torch.Generator]):
+                 generators: list[torch.Generator], train=None):
         """``generators``: one per model; model i's initial weights and dropout masks come
-        from generator i only, so a run does not depend on which others it is stacked with."""
+        from generator i only, so a run does not depend on which others it is stacked with.
+        ``train``: the runs' optimisation (lr, clip, l2: ``RunConfig.train``)."""
         super().__init__()
         if len(generators) != k:
             raise ValueError(f"need one generator per model ({k}), got {len(generators)}")
-        self.generators = generators
-        self.dropout_rngs = [np.random.PCG64(gen.initial_seed()) for gen in generators]
+        self.generators, self.train_config = generators, train
+        self.dropout_rngs = [MaskStream(gen.initial_seed()) for gen in generators]
+        self.terms: dict[str, torch.Tensor] = {}
         self.config = config
         self.dataset = dataset
         self.k = k
@@ -124,10 +127,12 @@ class StackedSkelNet(nn.Module):
         self.act = _activation(config.activation)
         self.w1.register_hook(lambda grad: grad * self.mask1)
 
-    def draw_dropout(self, t_out: int, batch: int) -> dict[str, torch.Tensor] | None:
+    def draw_dropout(self, t_out: int, batch: int,
+                     streams: list["MaskStream"] | None = None) -> dict[str, torch.Tensor] | None:
         """Inverted-dropout keep masks (0 or 1/(1-p)) for a whole training rollout.
 
-        One bulk draw per model from its own PCG64 stream (so a run's masks do not depend on
+        One bulk draw per model from its own PCG64 stream (``streams``, by default the
+        model's own: so a run's masks do not depend on
         its companions): 16 random bits per unit, kept when they are >= round(p * 2^16)
         (p = 0.2 -> 13107 / 65536 = 0.199997), computed with float arithmetic because
         boolean tensors and torch's Mersenne Twister are slow on this CPU. Indexed by step:
@@ -144,7 +149,7 @@ class StackedSkelNet(nn.Module):
             widths["s"] = self.dim
         n = t_out * batch * sum(widths.values())
         bulk = torch.empty(self.k, n + (-n) % 4)
-        for row, rng in zip(bulk, self.dropout_rngs):
+        for row, rng in zip(bulk, streams or self.dropout_rngs):
             row.copy_(torch.from_numpy(rng.random_raw(len(row) // 4).view(np.uint16)))
         cut = round(p * 65536)
         bulk.add_(65536 - cut).mul_(1.0 / 65536).floor_().mul_(1.0 / (1.0 - cut / 65536))
@@ -247,23 +252,29 @@ class StackedSkelNet(nn.Module):
             raise ValueError(f"predict reads one model; this stack holds {self.k}")
         return self.rollout(observed[None], t_out)[0]
 
-    def configure_optimizer(self, train) -> "ClippedSGD":
-        """SkelNet's optimisation is the run's (``RunConfig.train``: lr, clip, l2)."""
-        return ClippedSGD(train.lr, train.clip, train.l2)
+    def configure_optimizer(self) -> tuple["ClippedSGD", "ConstantRate"]:
+        """SkelNet's optimisation is the run's (``RunConfig.train``: lr, clip, l2), at a
+        constant rate."""
+        if self.train_config is None:
+            raise ValueError("this SkelNet was built without its runs' optimisation (train=)")
+        t = self.train_config
+        return ClippedSGD(t.lr, t.clip, t.l2), ConstantRate()
 
     def train_step(self, draw, t_out: int, optimizer: "ClippedSGD",
-                   generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-        """One iteration of every stacked model on its own batch (``draw()`` -> (K, B, S +
-        t_out, D) windows); per-model (loss, mse). Dropout comes from each model's own
-        stream (``generator`` is unused)."""
-        windows = draw()
+                   dropout: list["MaskStream"] | None = None) -> torch.Tensor:
+        """One iteration of every stacked model on its own batch (``draw()`` -> ((K, B, S +
+        t_out, D) windows, actions)); returns the per-model loss, the MSE in ``terms``.
+        ``dropout``: each model's mask stream (default: the model's own)."""
+        windows = draw()[0]
         observed, target = windows[:, :, :-t_out].contiguous(), windows[:, :, -t_out:].contiguous()
-        return self.sgd_step(observed, target, optimizer)
+        loss, self.terms["mse"] = self.sgd_step(observed, target, optimizer, dropout)
+        return loss
 
-    def sgd_step(self, observed: torch.Tensor, target: torch.Tensor,
-                 optimizer: "ClippedSGD") -> tuple[torch.Tensor, torch.Tensor]:
-        """The step on given batches, with the hand-written gradients (skelnet_backprop)."""
-        dropout = self.draw_dropout(target.shape[2], target.shape[1])
+    def sgd_step(self, observed: torch.Tensor, target: torch.Tensor, optimizer: "ClippedSGD",
+                 streams: list["MaskStream"] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """The step on given batches, with the hand-written gradients (skelnet_backprop):
+        per-model (loss, mse)."""
+        dropout = self.draw_dropout(target.shape[2], target.shape[1], streams)
         loss, mse = loss_and_grad(self, observed, target, optimizer.l2, dropout)
         optimizer.step(self)
         return loss, mse
@@ -279,12 +290,44 @@ class StackedSkelNet(nn.Module):
         optimizer.step(self)
         return loss.detach(), mse.detach()
 
-    def select(self, index: int) -> "StackedSkelNet":
-        """A K = 1 copy holding model ``index``."""
-        one = StackedSkelNet(self.config, self.dataset, 1, [torch.Generator().manual_seed(0)])
+    def member(self, index: int = 0) -> "StackedSkelNet":
+        """A K = 1 copy holding model ``index`` (what its snapshot holds)."""
+        one = StackedSkelNet(self.config, self.dataset, 1, [torch.Generator().manual_seed(0)],
+                             self.train_config)
         one.generators, one.dropout_rngs = [self.generators[index]], [self.dropout_rngs[index]]
         one.load_state_dict(self.member_state(index))
         return one.to(self.w1.device)
+
+
+class MaskStream:
+    """One stacked model's dropout stream: numpy's PCG64 (its bulk draws are fast here),
+    with torch.Generator's ``get_state`` / ``set_state``, so the loop keeps it as any other."""
+
+    def __init__(self, seed: int, device: str = "cpu"):
+        self.bits = np.random.PCG64(seed)
+
+    def random_raw(self, n: int) -> np.ndarray:
+        return self.bits.random_raw(n)
+
+    def get_state(self) -> dict:
+        return self.bits.state
+
+    def set_state(self, state: dict) -> None:
+        self.bits.state = state
+
+
+class ConstantRate:
+    """SkelNet's schedule: the rate stays as configured (the loop steps a schedule for
+    every family)."""
+
+    def step(self) -> None:
+        pass
+
+    def state_dict(self) -> dict:
+        return {}
+
+    def load_state_dict(self, state: dict) -> None:
+        pass
 
 
 @dataclass(frozen=True)
@@ -296,6 +339,12 @@ class ClippedSGD:
     lr: float
     clip: float
     l2: float
+
+    def state_dict(self) -> dict:
+        return {}  # plain SGD at a constant rate keeps no state
+
+    def load_state_dict(self, state: dict) -> None:
+        pass
 
     def step(self, model: StackedSkelNet) -> None:
         with torch.no_grad():
@@ -312,9 +361,12 @@ def _per_model(p: torch.Tensor, k: int) -> torch.Tensor:
     return p.reshape(k, -1)
 
 
-def _build(config: SkelNetConfig, dataset: str, t_out: int, generator, upstream) -> StackedSkelNet:
-    return StackedSkelNet(config, dataset, 1, [generator or torch.Generator().manual_seed(0)])
+def _build(b: Build) -> StackedSkelNet:
+    generators = list(b.generators) or [torch.Generator().manual_seed(0)]
+    return StackedSkelNet(b.config, b.dataset, len(generators), generators, b.train)
 
 
+# Its dropout masks come from the initial weights' stream (2), its input noise from stream 1
 FAMILY = Family("skelnet", "SkelNet", VARIANTS, build=_build, official_iterations=ITERATIONS,
-                stacked=True)
+                stacks=True, reads_train=True, streams={"sampler": 0, "noise": 1, "weights": 2, "dropout": 2},
+                dropout_stream=MaskStream)

@@ -14,7 +14,6 @@ import json
 import os
 import pickle
 import sys
-import time
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable
@@ -113,20 +112,17 @@ def log_due(done: int) -> bool:
 
 class RunFiles:
     """One run's files while it trains: where it resumes from, which snapshots and
-    checkpoints are due after an iteration, and its log. Both loops drive it the same
-    way: ``resume()`` once, then ``after(done, ...)`` each iteration and ``log_row()``
-    when ``log_due(done)``."""
+    checkpoints are due after an iteration, and its log. The loop drives it: ``resume()``
+    once, then ``after(done, ...)`` each iteration and ``log_row()`` when ``log_due(done)``."""
 
     def __init__(self, run: RunConfig, data_id: str, cache: Path, iterations: int,
-                 snapshots: tuple[int, ...] = (), checkpoint_every: int = 1000,
-                 checkpoint_seconds: float | None = None):
+                 snapshots: tuple[int, ...] = (), checkpoint_every: int = 1000):
         self.run, self.data_id, self.cache = run, data_id, cache
         self.iterations = iterations
         self.snapshots = set(snapshots) | {iterations}
-        self.checkpoint_every, self.checkpoint_seconds = checkpoint_every, checkpoint_seconds
+        self.checkpoint_every = checkpoint_every
         self.checkpoint = checkpoint_path(run, data_id, cache)
         self.log: list[dict] = []
-        self._saved = time.monotonic()
 
     def resume(self) -> dict | None:
         """The checkpoint to resume from (its log restored), or None to start from scratch.
@@ -144,24 +140,24 @@ class RunFiles:
         if state is not None:
             self.log = list(state["log"])
         write_config(self.run, self.data_id, self.cache)
-        self._saved = time.monotonic()
         return state
 
     def log_row(self, done: int, row: dict) -> None:
         self.log.append({"iteration": done, **row})
 
-    def after(self, done: int, weights: Callable[[], dict], checkpoint: Callable[[], dict]) -> None:
+    def after(self, done: int, weights: Callable[[], dict], checkpoint: Callable[[], dict],
+              timed: bool = False) -> bool:
         """After iteration ``done``: the snapshot (``weights()``) and the checkpoint
-        (``checkpoint()``: the loop's resume state) that are due."""
+        (``checkpoint()``: the loop's resume state) that are due; ``timed``: the loop's
+        clock says one is due. Returns whether a checkpoint was written."""
         if done in self.snapshots:
             atomic_save({"state": weights(), "iteration": done, "config": self.run.describe()},
                         snapshot_path(self.run, self.data_id, done, self.cache))
             write_log(self.log, run_dir(self.run, self.data_id, self.cache) / "log.csv")
-        timed = (self.checkpoint_seconds is not None
-                 and time.monotonic() - self._saved >= self.checkpoint_seconds)
         if done % self.checkpoint_every == 0 or done == self.iterations or timed:
             atomic_save({"iteration": done, **checkpoint(), "log": self.log}, self.checkpoint)
-            self._saved = time.monotonic()
+            return True
+        return False
 
 
 def load_snapshot_state(run: RunConfig, data_id: str, iteration: int, cache: Path | None = None,

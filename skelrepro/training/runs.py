@@ -41,7 +41,6 @@ class TrainConfig:
 # Fields added after the cache was filled enter a run's key only when they differ from
 # their default, so every existing run keeps its key (and its checkpoints).
 KEYED_WHEN_SET = ("holdout", "train_rates", "family", "upstream")
-MODEL_KEYED_WHEN_SET = ("bf16",)  # the same rule for fields of a family's model config
 
 
 def _field_default(cls, name: str):
@@ -76,8 +75,8 @@ class RunConfig:
 
     def describe(self) -> dict:
         model = asdict(self.model)
-        for name in MODEL_KEYED_WHEN_SET:
-            if name in model and model[name] == _field_default(type(self.model), name):
+        for name in type(self.model).KEYED_WHEN_SET:  # the same rule for a model config's fields
+            if model[name] == _field_default(type(self.model), name):
                 del model[name]
         # the run's own family's version (models/family.py): a change to one trainer
         # moves only that family's keys; an upstream run carries its own
@@ -129,9 +128,8 @@ def snapshot_path(run: RunConfig, data_id: str, iteration: int, cache: Path | No
 
 
 def run_seed(run: RunConfig, data_id: str, stream: int) -> int:
-    """The seed of one of a run's random streams: 0 the sampler; 1 SkelNet's input noise,
-    a generic-loop model's dropout; 2 the initial weights (and SkelNet's dropout after them);
-    3 a generic-loop model's input noise."""
+    """The seed of one of a run's random streams, by number (its family's ``streams`` name
+    them: models/family.py)."""
     return zlib.crc32(f"{run.key(data_id)}/{stream}".encode())
 
 

@@ -1,7 +1,8 @@
 """Training many runs at once: deterministic, resumable, shared between processes.
 
-SkelNet runs of one shape are stacked into groups (:mod:`skelrepro.training.stacked`);
-runs of every other family are one task each (:mod:`skelrepro.training.loop`). The tasks
+Runs of a family that stacks (SkelNet) are grouped by shape, each group one task; a run of
+any other family is a task of its own. Every task trains through the one loop
+(:mod:`skelrepro.training.loop`). The tasks
 are packed onto the workers of an executor (:mod:`skelrepro.training.executors`: local
 processes or a Dask cluster), and each run is locked while it trains, so two ``train``
 processes, or two workers, can share one cache.
@@ -9,6 +10,7 @@ processes, or two workers, can share one cache.
 from __future__ import annotations
 
 from contextlib import ExitStack
+from dataclasses import replace
 from pathlib import Path
 
 import torch
@@ -16,9 +18,8 @@ import torch
 from skelrepro.models.registry import get_family
 from skelrepro.training.checkpoints import resume_iteration, run_lock
 from skelrepro.training.executors import DaskCluster, LocalPool
-from skelrepro.training.loop import train_run
-from skelrepro.training.runs import RunConfig, cache_root, run_dir, snapshot_path
-from skelrepro.training.stacked import train_group
+from skelrepro.training.loop import TrainRequest, train
+from skelrepro.training.runs import RunConfig, run_dir, snapshot_path
 
 
 def set_threads(n: int = 1) -> None:
@@ -74,27 +75,22 @@ def _makespan(groups: list[list[RunConfig]], jobs: int) -> int:
     return max(load)
 
 
-def _worker(args) -> bool:
+def _worker(task: tuple[list[RunConfig], TrainRequest]) -> bool:
     """Train one planned group if this process gets the lock of each of its runs (runs
     finished elsewhere meanwhile are dropped). False: a run was taken by another process,
     or a stacked run moved since the plan; the caller plans again."""
     set_threads(1)
-    runs, root, data_id, iterations, snapshots, cache, device, progress, every = args
+    runs, request = task
+    data_id, cache = request.data_id, request.cache
     with ExitStack() as held:
         if not all(held.enter_context(run_lock(r, data_id, cache)) for r in runs):
             return False
-        runs = [r for r in runs if not snapshot_path(r, data_id, iterations, cache).exists()]
+        runs = [r for r in runs if not snapshot_path(r, data_id, request.iterations, cache).exists()]
         if not runs:
             return True
-        if not get_family(runs[0].family).stacked:
-            (run,) = runs
-            train_run(run, root, data_id, iterations, snapshots, cache, device,
-                      checkpoint_every=every, progress=progress)
-        elif len({resume_iteration(r, data_id, cache) for r in runs}) > 1:
+        if len({resume_iteration(r, data_id, cache) for r in runs}) > 1:
             return False  # moved apart since the plan (a worker died between two saves)
-        else:
-            train_group(runs, root, data_id, iterations, snapshots, cache, device,
-                        checkpoint_every=every, progress=progress)
+        train(runs, request)
     return True
 
 
@@ -118,7 +114,10 @@ def train_runs(
     starts: a second ``train`` sharing the cache trains the runs this one has not reached,
     then waits for the rest and reuses what they became.
     """
-    cache = cache or cache_root()
+    request = TrainRequest(str(root), data_id, iterations, tuple(snapshots), cache, device,
+                           checkpoint_every, progress=progress)
+    request = replace(request, cache=request.where())
+    cache = request.cache
     executor = executor or LocalPool(jobs)
 
     def pending() -> list[RunConfig]:
@@ -126,8 +125,7 @@ def train_runs(
 
     while todo := pending():
         free = [r for r in todo if _unlocked(r, data_id, cache)]
-        if free and _train_free(free, root, data_id, iterations, snapshots, cache, device,
-                                executor, progress, checkpoint_every):
+        if free and _train_free(free, request, executor):
             continue
         held = [r for r in todo if r not in free]
         if not held:  # nothing trained, nothing held: runs moved since the plan; plan again
@@ -143,11 +141,11 @@ def _unlocked(run: RunConfig, data_id: str, cache: Path) -> bool:
         return got
 
 
-def _train_free(todo: list[RunConfig], root, data_id: str, iterations: int,
-                snapshots: tuple[int, ...], cache: Path, device: str,
-                executor: LocalPool | DaskCluster, progress: bool, every: int) -> bool:
+def _train_free(todo: list[RunConfig], request: TrainRequest,
+                executor: LocalPool | DaskCluster) -> bool:
     """Plan and train ``todo`` (runs no other process held a moment ago); each task locks
     its runs as it starts. Returns whether any task trained."""
+    data_id, iterations, cache = request.data_id, request.iterations, request.cache
     starts = {r: resume_iteration(r, data_id, cache) for r in todo}
     past = [r for r in todo if starts[r] >= iterations  # (not just finished elsewhere)
             and not snapshot_path(r, data_id, iterations, cache).exists()]
@@ -155,11 +153,10 @@ def _train_free(todo: list[RunConfig], root, data_id: str, iterations: int,
         raise ValueError(f"{run_dir(past[0], data_id, cache)}: trained to {starts[past[0]]:,} "
                          f"iterations without keeping a snapshot at {iterations:,} (and "
                          f"{len(past) - 1} more runs); the plan must list it among the snapshots")
-    stacked = [r for r in todo if get_family(r.family).stacked]
-    # generic-loop runs first: one big model each, the longest tasks
-    groups = [[r] for r in todo if not get_family(r.family).stacked]
-    groups += plan_groups(stacked, executor.workers(), starts, device) if stacked else []
-    tasks = [(g, str(root), data_id, iterations, snapshots, cache, device, progress, every)
-             for g in groups]
+    stacked = [r for r in todo if get_family(r.family).stacks]
+    # the runs that train alone first: one big model each, the longest tasks
+    groups = [[r] for r in todo if not get_family(r.family).stacks]
+    groups += plan_groups(stacked, executor.workers(), starts, request.device) if stacked else []
+    tasks = [(g, request) for g in groups]
     with executor.open(len(tasks)) as pool:
         return any(list(pool.map(_worker, tasks)))  # list: every task's error surfaces

@@ -9,25 +9,27 @@ import numpy as np
 import torch
 from torch import nn
 
+from skelrepro.models.family import Build
 from skelrepro.models.registry import get_family
 from skelrepro.training.checkpoints import load_snapshot_state
 from skelrepro.training.runs import RunConfig
 
 
-def build(run: RunConfig, data_id: str = "", *, generator: torch.Generator | None = None,
+def build(run: RunConfig, data_id: str = "", *, generators: list[torch.Generator] = (),
           device: str = "cpu", cache: Path | None = None) -> nn.Module:
-    """The untrained model of ``run`` (SkelNet: a stack of one). A model that merges others
-    (a config with ``inputs``: the Merging network) reads its upstream runs' snapshots,
-    frozen, so it needs ``data_id``."""
-    upstream = ()
-    if run.upstream or hasattr(run.model, "inputs"):
-        _check_upstream(run)
-        upstream = tuple(forecast(load_snapshot(u.run, data_id, u.iteration, device, cache))
-                         for u in run.upstream)
-    return get_family(run.family).build(run.model, run.dataset, run.t_out, generator, upstream)
+    """The untrained model of ``run`` (a stack of ``len(generators)`` for a family that
+    stacks; one model otherwise). A model that merges others reads its upstream runs'
+    snapshots, frozen, so it needs ``data_id``."""
+    _check_upstream(run)
+    upstream = tuple(forecast(load_snapshot(u.run, data_id, u.iteration, device, cache))
+                     for u in run.upstream)
+    return get_family(run.family).build(Build(run.model, run.dataset, run.t_out, tuple(generators),
+                                              upstream, run.train))
 
 
 def _check_upstream(run: RunConfig) -> None:
+    """The upstream runs are the families the model merges (its config's ``inputs``), on
+    the same data, statistics and horizon."""
     families = tuple(u.run.family for u in run.upstream)
     inputs = getattr(run.model, "inputs", ())
     if families != inputs:
