@@ -14,10 +14,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
+from skelrepro.eval.compare import gap, side
 from skelrepro.experiments.context import context
 from skelrepro.experiments.evaldata import evaluate_runs
 from skelrepro.experiments.plan import SHORT, baseline_runs, skeltnet_runs
-from skelrepro.experiments.studies import paired_difference
 from skelrepro.training.scheduler import train_runs
 
 
@@ -48,7 +48,7 @@ def main() -> None:
         for action in args.actions:
             a, b = (evals[n][("h36m", action)].summary()["MoF10"] for n in ("fp32", "bf16"))
             print(f"  {protocol:7s} {action:12s} {a:.3f} / {b:.3f}  (bf16 - fp32 {b - a:+.3f})")
-        d = paired_difference(evals["fp32"], evals["bf16"])
+        d = gap(side(evals["fp32"]), side(evals["bf16"]))
         print(f"  {protocol:7s} mean bf16 - fp32 {d['difference']:+.3f}, 95% interval over the "
               f"windows [{d['ci_low']:+.3f}, {d['ci_high']:+.3f}]")
 

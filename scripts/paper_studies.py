@@ -21,7 +21,7 @@ from pathlib import Path
 import torch
 
 from skelrepro.data.io import DataError
-from skelrepro.experiments import studies
+from skelrepro.analysis import studies
 from skelrepro.experiments.context import context
 from skelrepro.reporting.tables import write_frame
 

@@ -198,7 +198,7 @@ def test_a_sentence_names_the_paper_s_sides_and_the_dataset_once():
 def test_every_catalogue_entry_names_a_comparison_some_notebook_draws():
     """A typo in the catalogue's ``ledger`` column would leave a measured claim 'not
     measured' on the page: each name must be one a notebook's ledger rows carry."""
-    from skelrepro.experiments import baselines, skeltnet, studies
+    from skelrepro.analysis import baselines, skeltnet, studies
     from skelrepro.experiments.plan import NOISE_LEVELS
     drawn = {*studies.CLAIMS, *skeltnet.CLAIMS, *baselines.CLAIMS,
              "branches lower the error (long-term eating, Figure 2)"}

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from skelrepro.data.manifest import data_id
-from skelrepro.experiments import cmu_gap
+from skelrepro.analysis import cmu_gap
 from skelrepro.experiments.context import context
 from skelrepro.experiments.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION,
                                         CMU_GAP_REFERENCE, COMBINED, COMBINED_CHANGES,

@@ -7,7 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from skelrepro.experiments import baselines, cmu_gap, evaldata, headline
+from skelrepro.analysis import baselines, cmu_gap, headline
+from skelrepro.experiments import evaldata
 from skelrepro.experiments.context import context
 from skelrepro.experiments.fill import fill
 from skelrepro.experiments.reference import Reference, reference_root

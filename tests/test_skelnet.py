@@ -12,7 +12,7 @@ import skelrepro.training.scheduler as tr
 from skelrepro.data.manifest import data_id
 from skelrepro.data.specs import get_spec
 from skelrepro.eval.metrics import euler_errors, summarize
-from skelrepro.experiments import headline
+from skelrepro.analysis import headline
 from skelrepro.experiments.context import context
 from skelrepro.experiments.fill import fill
 from skelrepro.experiments.records import ERROR_DTYPE
@@ -277,7 +277,7 @@ def test_column_cut_diagnostic_on_committed_cmu_predictions():
     zv = pd.read_csv(RESULTS / "tables" / "zero_velocity.csv")
     zv = zv[(zv.dataset == "cmu") & (zv.protocol == "srnn8") & (zv.metric == "MoF25")]
     paths = sorted(folder.glob("cmu_*.npz"))
-    cut = headline.column_cut_table(paths)
+    cut = export.column_cut_table(paths)
     assert set(cut.method) == {names.METHOD, "zero-velocity"} and len(cut) == 2 * len(
         [p for p in paths if str(np.load(p)["method"]) == names.METHOD])
     assert (cut["first 96"] <= cut["every column"] + 1e-12).all()  # fewer dims, less error

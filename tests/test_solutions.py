@@ -87,7 +87,7 @@ def test_05_eight_windows_are_a_wide_interval(ctx):
 
 
 def test_06_the_cells_give_the_verdicts():
-    from skelrepro.experiments import summary
+    from skelrepro.analysis import summary
     older = [f.stem for f in sorted((RESULTS / "tables").glob("*.csv"))
              if "paper" in (cols := pd.read_csv(f, nrows=0).columns) and "paper_published" not in cols]
     if older:  # a regeneration in pieces: the summary reads every table, and runs last

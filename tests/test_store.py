@@ -338,7 +338,7 @@ def test_the_deadline_stops_a_run_in_progress_and_every_record_written_is_whole(
 def test_notebook_04_reads_records_and_never_weights(filled, monkeypatch):
     """With every record present, notebook 04's library path trains nothing and loads no
     snapshot: the trainer and both snapshot loaders raise."""
-    from skelrepro.experiments import skeltnet
+    from skelrepro.analysis import skeltnet
     from skelrepro.training import checkpoints, scheduler, snapshots
 
     ctx, _, _ = filled

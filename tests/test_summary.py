@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from skelrepro.experiments import summary
+from skelrepro.analysis import summary
 from skelrepro.experiments.profiles import get_profile
 
 

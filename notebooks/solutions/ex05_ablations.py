@@ -4,9 +4,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from skelrepro.eval.compare import gap, side
 from skelrepro.eval.evaluation import evaluate
 from skelrepro.experiments.evaldata import eval_data
-from skelrepro.experiments.studies import paired_difference
 from skelrepro.models.zero_velocity import zero_velocity
 
 
@@ -27,7 +27,7 @@ def interval_width(ctx, dataset: str) -> pd.DataFrame:
             data = eval_data(dataset, ctx.root, action)
             zv[(dataset, action)] = evaluate(data, action, protocol, 25, zero_velocity)
             cv[(dataset, action)] = evaluate(data, action, protocol, 25, constant_velocity)
-        d = paired_difference(zv, cv)
+        d = gap(side(zv), side(cv))
         rows.append({"protocol": protocol, **d, "width": d["ci_high"] - d["ci_low"]})
     return pd.DataFrame(rows)
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from skelrepro.experiments import summary
+from skelrepro.analysis import summary
 
 
 def mean_abs_delta(cells: pd.DataFrame) -> pd.Series:

@@ -5,8 +5,8 @@ import numpy as np
 import pandas as pd
 
 from skelrepro.eval.evaluation import evaluate
-from skelrepro.experiments.baselines import first_frames, nearest_grid
-from skelrepro.experiments.evaldata import eval_data
+from skelrepro.experiments.evaldata import eval_data, nearest_grid
+from skelrepro.experiments.records import first_frames
 from skelrepro.models.nearest import Choice, choose, nearest_neighbour
 
 

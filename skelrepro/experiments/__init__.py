@@ -1,5 +1,5 @@
-"""The experiments layer: profiles, the plan of runs per table, the run context, and one
-module per notebook (``headline`` 02, ``studies`` 03 and 05, ``skeltnet`` 04,
-``summary`` 06, ``cmu_gap`` 07, ``baselines`` 08 and 09) over shared evaluation
-helpers (``evaldata``).
+"""The experiments layer: the profiles, the plan of runs per table and what it costs, the
+results store's records and their fill, the run context, and the evaluation helpers the
+notebooks' analyses share (``evaldata``, ``rows``, ``claims``; the analyses themselves are
+:mod:`skelrepro.analysis`).
 """

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -18,12 +19,16 @@ from skelrepro.data.specs import CMU, H36M, get_spec
 from skelrepro.eval.evaluation import evaluate
 from skelrepro.eval.gait import frame_rate_table as frame_rate_table_of
 from skelrepro.eval.metrics import LONG_METRICS, SHORT_METRICS
-from skelrepro.eval.protocol import TRAINING, VALIDATION
-from skelrepro.experiments.plan import LONG, SHORT
-from skelrepro.reporting.names import ZERO_VELOCITY
+from skelrepro.eval.protocol import SOURCE_LEN, TRAINING, VALIDATION
+from skelrepro.experiments.plan import LONG, SHORT, skeltnet_runs
+from skelrepro.models.nearest import GRID_K, GRID_MATCH, choose, validation_grid
+from skelrepro.reporting.names import NEAREST, ZERO_VELOCITY
 from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
 from skelrepro.training.runs import POOLED, RunConfig
 from skelrepro.training.snapshots import load_snapshot, predictor
+
+if TYPE_CHECKING:  # the run context reads this module
+    from skelrepro.experiments.context import Context
 
 
 def available(root: str | Path) -> dict[str, list[str]]:
@@ -165,4 +170,67 @@ def evaluate_runs(runs: list[RunConfig], root: str | Path, avail: dict[str, list
         for action in run_actions(run, avail):
             data = run_eval_data(run, root, action)
             out[(run, action)] = evaluate(data, action, protocol, run.t_out, predict, run.noise_std)
+    return out
+
+
+def nearest_grid(ctx: Context, dataset: str, actions: list[str], t_out: int,
+                 grid: tuple[tuple[int, ...], tuple[int, ...]] | None = None) -> pd.DataFrame:
+    """The nearest neighbour's validation grid at ``t_out``: the horizon's last metric for
+    every (k, match) of ``grid`` = (ks, matches) (None: the profile's, else GRID_K x
+    GRID_MATCH) on the held-out training files of every action that has one long enough;
+    kept in the store's reference files (made from the data once)."""
+    ks, matches = grid or ctx.profile.nearest_grid or (GRID_K, GRID_MATCH)
+    metric = (SHORT_METRICS if t_out == SHORT else LONG_METRICS)[-1]
+
+    def compute() -> pd.DataFrame:
+        held = {a: d for a in actions
+                if (d := eval_data(dataset, ctx.root, a, holdout=True)).val
+                and any(len(v) > SOURCE_LEN + t_out + d.spec.train_start_low
+                        for k, v in d.val.items() if k[1] == a)}
+        if not held:
+            raise DataError(f"{get_spec(dataset).title}: no action has a validation file "
+                            f"long enough for T = {t_out}")
+        return validation_grid(held, t_out, metric, ks, matches)
+    return ctx.reference.frame(dataset, "nearest-neighbour grid", compute, t_out=t_out, ks=list(ks),
+                               matches=list(matches), actions=list(actions)).assign(dataset=dataset, t_out=t_out)
+
+
+
+def nearest_table(ctx: Context, avail: dict[str, list[str]], protocols: tuple[str, ...],
+                  t_outs: tuple[int, ...] = (SHORT, LONG)) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The nearest-neighbour baseline (models/nearest.py) on ``avail``'s actions, its (k, match)
+    chosen per dataset and horizon on the validation files (nearest_grid: the table's MoF
+    averaged over the actions that have one). Returns the table and the grids behind it."""
+    rows, grids = [], []
+    for dataset, actions in avail.items():
+        for t_out in t_outs:
+            metrics = SHORT_METRICS if t_out == SHORT else LONG_METRICS
+            scores = nearest_grid(ctx, dataset, actions, t_out)
+            choice = choose(scores)
+            grids.append(scores)
+            n_choices = scores[["k", "match"]].drop_duplicates().shape[0]
+            note = (f"{choice.label()}, chosen on validation ({metrics[-1]} averaged over the "
+                    f"held-out training files of {scores['action'].nunique()} actions, "
+                    f"{n_choices} choices); no training")
+            for action in actions:
+                own = action in ctx.trainable.get(dataset, ())
+                for protocol in protocols:
+                    ev = ctx.reference.nearest(dataset, action, protocol, t_out, choice)
+                    rows += summary_rows(dataset, protocol, NEAREST, action, ev.summary(), t_out,
+                                         len(ev.windows), metrics, note=note if own else
+                                         note + "; no training file of its own: matched "
+                                                "against every action's")
+    table = attach_paper(with_aggregates(rows), "zero_velocity", {}, real_data=not ctx.synthetic)
+    return table, pd.concat(grids, ignore_index=True)
+
+
+
+def skeltnet_evaluations(ctx: Context, protocol: str, t_out: int = SHORT) -> dict[tuple, object]:
+    """(dataset, action) -> evaluation of Skel-TNet alone (for the baselines' comparisons)."""
+    out = {}
+    for (label, dataset, action, t), run in skeltnet_runs(ctx.avail, ctx.profile).items():
+        if label == "Skel-TNet" and t == t_out:
+            for target in run_actions(run, ctx.avail):
+                out[(dataset, target)] = ctx.results.evaluation(run, ctx.profile.budget(run.family), protocol,
+                                                              target, t_out)
     return out

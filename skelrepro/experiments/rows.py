@@ -16,6 +16,12 @@ from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregat
 LAST_MODEL = "last model (no test-set selection)"
 
 
+def regime_note(pooled: bool) -> str:
+    """How a SkelNet row was trained: one pooled model, or one model per action."""
+    return ("one model on all actions, pooled stats" if pooled
+            else "one model per action, per-action stats")
+
+
 def study_seed_note(profile: Profile) -> str:
     """"seed 0": the one seed every table but the headline ones trains (Profile.study_seeds),
     said in each row's note, since a table's provenance speaks for the whole profile."""
@@ -63,3 +69,10 @@ def table2(evals: dict[str, dict], rows_of: Callable, names: dict[str, str],
             for r in rows_of(ev, protocol, SHORT, TABLE2_METRICS, TABLE2_ACTIONS)
             if r["dataset"] == "h36m"]
     return attach_paper(pd.DataFrame(rows), "table2", names, real_data=not synthetic)
+
+
+def skeltnet_budget_note(p: Profile) -> str:
+    """How the Skel-TNet rows and their components were trained, in one note."""
+    return (f"one model per action (CMU: one on all actions, pooled stats); C-RNN "
+            f"{iterations_note(p, 'crnn')}, Merging {p.budget('merging'):,}, "
+            f"SkelNet {p.budget('skelnet'):,}; {p.name} profile; {LAST_MODEL}; {study_seed_note(p)}")

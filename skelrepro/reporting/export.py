@@ -6,10 +6,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from skelrepro.data.specs import get_spec
 from skelrepro.eval.metrics import euler_errors, summarize
-from skelrepro.reporting.names import METHOD, method_of
+from skelrepro.reporting import paper as paper_numbers
+from skelrepro.reporting.names import METHOD, ZERO_VELOCITY, method_of
 
 
 def export_predictions(evals: dict, out_dir: str | Path, table: str,
@@ -50,3 +52,27 @@ def rescore(path: str | Path, columns: int | None = None, hold_still: bool = Fal
             else z["prediction"].astype(np.float64))
     dims = None if columns is None else np.arange(columns)
     return summarize(euler_errors(pred, target, spec.euler, observed=observed, dims=dims))
+
+
+# The official SkelNet loader reads only the first 96 of the 117 CMU columns (32 of 39
+# triplets), so a metric over its data would skip the last seven triplets.
+OFFICIAL_CMU_COLUMNS = 96
+
+
+def column_cut_table(paths: list[Path], columns: int = OFFICIAL_CMU_COLUMNS) -> pd.DataFrame:
+    """Diagnostic, not a result: exported CMU predictions (and zero-velocity on the same
+    windows) scored on every column and on the first ``columns`` only, beside the paper's
+    SkelNet. It measures how much of the CMU gap a different dim set could explain."""
+    rows = []
+    for path in paths:
+        z = np.load(path)
+        if str(z["dataset"]) != "cmu" or str(z["method"]) != METHOD:
+            continue
+        action, metric = str(z["action"]), f"MoF{z['ground_truth'].shape[1]}"
+        for method, zv in ((METHOD, False), (ZERO_VELOCITY, True)):
+            every, cut = (rescore(path, c, zv)[metric] for c in (None, columns))
+            rows.append({"action": action, "method": method, "metric": metric,
+                         "every column": every, f"first {columns}": cut, "change": cut - every,
+                         "paper SkelNet": paper_numbers.lookup(
+                             "table1a" if metric == "MoF25" else "table1b", "cmu", "SkelNet", action, metric)})
+    return pd.DataFrame(rows)

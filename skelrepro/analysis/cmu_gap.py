@@ -15,17 +15,16 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from skelrepro.eval.compare import gap, side
 from skelrepro.eval.protocol import TRAINING, VALIDATION, split_windows
-from skelrepro.experiments.baselines import nearest_table
 from skelrepro.experiments.context import Context
-from skelrepro.experiments.evaldata import eval_data, zero_velocity_rows
-from skelrepro.experiments.headline import column_cut_table
+from skelrepro.experiments.evaldata import eval_data, nearest_table, zero_velocity_rows
 from skelrepro.experiments.plan import (CMU_GAP, CMU_GAP_COMBINED, CMU_GAP_PER_ACTION,
                                         CMU_GAP_REFERENCE, COMBINED, COMBINED_CHANGES,
                                         COMBINED_PER_ACTION, COMBINED_PER_ACTION_STATS, LONG,
                                         cmu_gap_runs)
-from skelrepro.experiments.studies import paired_difference
 from skelrepro.models.nearest import grid_means
+from skelrepro.reporting.export import column_cut_table
 from skelrepro.reporting.names import NEAREST, ZERO_VELOCITY
 from skelrepro.reporting.paper import lookup
 from skelrepro.training.runs import TrainConfig
@@ -156,7 +155,7 @@ def verdicts(ctx: Context) -> pd.DataFrame:
     for label, ev in evals.items():
         if label == CMU_GAP_REFERENCE:
             continue
-        d = paired_difference(ev, evals[CMU_GAP_REFERENCE])
+        d = gap(side(ev), side(evals[CMU_GAP_REFERENCE]))
         verdict = ("helps" if d["ci_low"] > 0 else "hurts" if d["ci_high"] < 0
                    else "no difference the validation windows can show")
         rows.append({"configuration": label, "iteration": budget, "val. gain": d["difference"],

@@ -15,15 +15,14 @@ from functools import partial
 import numpy as np
 import pandas as pd
 
-from skelrepro.eval.compare import side
+from skelrepro.eval.compare import gap, side
 from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
 from skelrepro.experiments.evaldata import run_actions, split_curve
 from skelrepro.experiments.plan import CRNN_CURVE_RUN, SHORT, skeltnet_runs
-from skelrepro.experiments.rows import (LAST_MODEL, horizon_table, iterations_note, method_rows,
-                                        study_seed_note)
+from skelrepro.experiments.rows import (horizon_table, iterations_note, method_rows,
+                                        skeltnet_budget_note)
 from skelrepro.experiments.rows import table2 as rows_table2
-from skelrepro.experiments.studies import paired_difference
 from skelrepro.reporting.export import export_predictions
 from skelrepro.reporting.names import METHOD, SKELTNET, SKELTNET_AVERAGE, ZERO_VELOCITY
 from skelrepro.reporting.tables import attach_paper, with_aggregates
@@ -43,13 +42,6 @@ JOINTLY_NOTE = ("not reproduced: the paper does not say which parts are frozen w
 
 def budget(ctx: Context, run: RunConfig) -> int:
     return ctx.profile.budget(run.family)
-
-
-def budget_note(ctx: Context) -> str:
-    p = ctx.profile
-    return (f"one model per action (CMU: one on all actions, pooled stats); C-RNN "
-            f"{iterations_note(p, 'crnn')}, Merging {p.budget('merging'):,}, "
-            f"SkelNet {p.budget('skelnet'):,}; {p.name} profile; {LAST_MODEL}; {study_seed_note(p)}")
 
 
 def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
@@ -75,7 +67,7 @@ def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
 def _rows(ctx: Context, labels: tuple[str, ...], evals: dict, protocol: str, t_out: int,
           metrics: tuple[str, ...], actions: tuple[str, ...] | None = None) -> list[dict]:
     """Table rows of ``labels`` (ZV for zero-velocity) at ``t_out``, on ``actions`` or all."""
-    note = budget_note(ctx)
+    note = skeltnet_budget_note(ctx.profile)
     return method_rows(evals, protocol, labels, t_out, metrics, OURS,
                        lambda label: "" if label == ZV else note, actions)
 
@@ -174,7 +166,7 @@ def claim(evals: dict[str, dict], dataset: str = "h36m", n_boot: int = 2000) -> 
     rows = []
     for other in ("spatial", "C-RNN", AVERAGE, "SkelNet"):
         if other in by_label:
-            diff = paired_difference(by_label["Skel-TNet"], by_label[other], n_boot=n_boot)
+            diff = gap(side(by_label["Skel-TNet"]), side(by_label[other]), n_boot=n_boot)
             rows.append({"Skel-TNet against": OURS[other],
                          "gain": diff["difference"], "ci low": diff["ci_low"],
                          "ci high": diff["ci_high"]})
@@ -211,7 +203,7 @@ def _side_budget(ctx: Context, label: str) -> str:
         return f"C-RNN {iterations_note(p, 'crnn')}"
     if label == AVERAGE:
         return "nothing trained: the spatial SkelNet and the C-RNN averaged"
-    return budget_note(ctx)
+    return skeltnet_budget_note(ctx.profile)
 
 
 def ledger_rows(ctx: Context, evals: dict[str, dict]) -> list[dict]:
@@ -228,13 +220,3 @@ def ledger_rows(ctx: Context, evals: dict[str, dict]) -> list[dict]:
             rows.append(compare(claim, table, dataset, "MoF10", b, w, zero, "04", kind=(kind or ["beats"])[0],
                                 real_data=not ctx.synthetic))
     return rows
-
-
-def skeltnet_evaluations(ctx: Context, protocol: str, t_out: int = SHORT) -> dict[tuple, object]:
-    """(dataset, action) -> evaluation of Skel-TNet alone (for the baselines' comparisons)."""
-    out = {}
-    for (label, dataset, action, t), run in skeltnet_runs(ctx.avail, ctx.profile).items():
-        if label == "Skel-TNet" and t == t_out:
-            for target in run_actions(run, ctx.avail):
-                out[(dataset, target)] = ctx.results.evaluation(run, budget(ctx, run), protocol, target, t_out)
-    return out

@@ -1,9 +1,7 @@
-"""Notebook 02: SkelNet's headline tables (1a, 1b, 2), Figure 2, the test-set-selection
-diagnostic and the CMU column diagnostic.
+"""Notebook 02: SkelNet's headline tables (1a, 1b, 2), Figure 2 and the test-set-selection
+diagnostic (the CMU column diagnostic reads the exported predictions: reporting/export.py).
 """
 from __future__ import annotations
-
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -12,9 +10,8 @@ from skelrepro.data.parts import get_partition
 from skelrepro.eval.compare import side
 from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.evaldata import zero_velocity_rows
+from skelrepro.experiments.rows import regime_note
 from skelrepro.models.skelnet import FAMILY as SKELNET
-from skelrepro.reporting import paper as paper_numbers
-from skelrepro.reporting.export import rescore
 from skelrepro.reporting.names import METHOD, PER_ACTION, ZERO_VELOCITY, method_of
 from skelrepro.reporting.tables import attach_paper, main_rows, summary_rows, with_aggregates
 from skelrepro.training.runs import POOLED, RunConfig
@@ -89,12 +86,6 @@ def seed_label(seeds) -> str:
     return "mean" if len(seeds) > 1 else f"seed {seeds[0]}"
 
 
-def regime_note(pooled: bool) -> str:
-    """How a SkelNet row was trained: one pooled model, or one model per action."""
-    return ("one model on all actions, pooled stats" if pooled
-            else "one model per action, per-action stats")
-
-
 def _skelnet_rows(dataset, protocol, action, method, items, metrics, iteration) -> list[dict]:
     """One action's rows: the mean over the seeds' evaluations, with how they were made."""
     summaries = pd.DataFrame([ev.summary() for _, ev in items])[list(metrics)]
@@ -105,30 +96,6 @@ def _skelnet_rows(dataset, protocol, action, method, items, metrics, iteration) 
     note = f"{regime}; {iteration} iterations, last model (no test-set selection); {spread}"
     return summary_rows(dataset, protocol, method, action, summaries.mean().to_dict(), run.t_out,
                         len(ev.windows), metrics, note=note)
-
-
-# The official SkelNet loader reads only the first 96 of the 117 CMU columns (32 of 39
-# triplets), so a metric over its data would skip the last seven triplets.
-OFFICIAL_CMU_COLUMNS = 96
-
-
-def column_cut_table(paths: list[Path], columns: int = OFFICIAL_CMU_COLUMNS) -> pd.DataFrame:
-    """Diagnostic, not a result: exported CMU predictions (and zero-velocity on the same
-    windows) scored on every column and on the first ``columns`` only, beside the paper's
-    SkelNet. It measures how much of the CMU gap a different dim set could explain."""
-    rows = []
-    for path in paths:
-        z = np.load(path)
-        if str(z["dataset"]) != "cmu" or str(z["method"]) != METHOD:
-            continue
-        action, metric = str(z["action"]), f"MoF{z['ground_truth'].shape[1]}"
-        for method, zv in ((METHOD, False), (ZERO_VELOCITY, True)):
-            every, cut = (rescore(path, c, zv)[metric] for c in (None, columns))
-            rows.append({"action": action, "method": method, "metric": metric,
-                         "every column": every, f"first {columns}": cut, "change": cut - every,
-                         "paper SkelNet": paper_numbers.lookup(
-                             "table1a" if metric == "MoF25" else "table1b", "cmu", "SkelNet", action, metric)})
-    return pd.DataFrame(rows)
 
 
 def part_curves(ctx, runs: dict[str, RunConfig], action: str, iteration: int) -> dict[str, dict[str, np.ndarray]]:

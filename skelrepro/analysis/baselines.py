@@ -15,25 +15,20 @@ from functools import partial
 import numpy as np
 import pandas as pd
 
-from skelrepro.data.io import DataError
-from skelrepro.data.specs import get_spec
 from skelrepro.eval.compare import gap, side, summed
-from skelrepro.eval.metrics import LONG_METRICS, SHORT_METRICS, TABLE2_METRICS, horizon_frame
-from skelrepro.eval.protocol import SOURCE_LEN
+from skelrepro.eval.metrics import LONG_METRICS, TABLE2_METRICS, horizon_frame
 from skelrepro.experiments.claims import Method, compare, printed_number
 from skelrepro.experiments.context import Context
-from skelrepro.experiments.evaldata import eval_data, split_curve
+from skelrepro.experiments.evaldata import nearest_grid, nearest_table, skeltnet_evaluations, split_curve
 from skelrepro.experiments.records import first_frames  # noqa: F401  (exercise 8.2 reads it here)
 from skelrepro.experiments.plan import (BASELINES, CURVE_RUNS, LONG, NOISE_LEVELS, SHORT,
                                         TABLE2_ACTIONS, baseline_noise_runs, baseline_runs,
                                         noise_std, table_runs)
 from skelrepro.experiments.rows import (LAST_MODEL, horizon_table, iterations_note, method_rows,
-                                        study_seed_note)
+                                        skeltnet_budget_note, study_seed_note)
 from skelrepro.experiments.rows import table2 as rows_table2
-from skelrepro.experiments.skeltnet import budget_note as skeltnet_budget_note
-from skelrepro.experiments.skeltnet import skeltnet_evaluations
 from skelrepro.models import css
-from skelrepro.models.nearest import GRID_K, GRID_MATCH, Choice, choose, validation_grid
+from skelrepro.models.nearest import Choice, choose
 from skelrepro.models.registry import get_family
 from skelrepro.reporting import claims as ledger
 from skelrepro.reporting.export import export_predictions
@@ -199,56 +194,6 @@ def table4(ctx: Context, evals: dict[str, dict], choices: dict[str, Choice]) -> 
     return attach_paper(with_aggregates(rows), "table4", PAPER_NAMES, real_data=not ctx.synthetic)
 
 
-def nearest_grid(ctx: Context, dataset: str, actions: list[str], t_out: int,
-                 grid: tuple[tuple[int, ...], tuple[int, ...]] | None = None) -> pd.DataFrame:
-    """The nearest neighbour's validation grid at ``t_out``: the horizon's last metric for
-    every (k, match) of ``grid`` = (ks, matches) (None: the profile's, else GRID_K x
-    GRID_MATCH) on the held-out training files of every action that has one long enough;
-    kept in the store's reference files (made from the data once)."""
-    ks, matches = grid or ctx.profile.nearest_grid or (GRID_K, GRID_MATCH)
-    metric = (SHORT_METRICS if t_out == SHORT else LONG_METRICS)[-1]
-
-    def compute() -> pd.DataFrame:
-        held = {a: d for a in actions
-                if (d := eval_data(dataset, ctx.root, a, holdout=True)).val
-                and any(len(v) > SOURCE_LEN + t_out + d.spec.train_start_low
-                        for k, v in d.val.items() if k[1] == a)}
-        if not held:
-            raise DataError(f"{get_spec(dataset).title}: no action has a validation file "
-                            f"long enough for T = {t_out}")
-        return validation_grid(held, t_out, metric, ks, matches)
-    return ctx.reference.frame(dataset, "nearest-neighbour grid", compute, t_out=t_out, ks=list(ks),
-                               matches=list(matches), actions=list(actions)).assign(dataset=dataset, t_out=t_out)
-
-
-def nearest_table(ctx: Context, avail: dict[str, list[str]], protocols: tuple[str, ...],
-                  t_outs: tuple[int, ...] = (SHORT, LONG)) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """The nearest-neighbour baseline (models/nearest.py) on ``avail``'s actions, its (k, match)
-    chosen per dataset and horizon on the validation files (nearest_grid: the table's MoF
-    averaged over the actions that have one). Returns the table and the grids behind it."""
-    rows, grids = [], []
-    for dataset, actions in avail.items():
-        for t_out in t_outs:
-            metrics = SHORT_METRICS if t_out == SHORT else LONG_METRICS
-            scores = nearest_grid(ctx, dataset, actions, t_out)
-            choice = choose(scores)
-            grids.append(scores)
-            n_choices = scores[["k", "match"]].drop_duplicates().shape[0]
-            note = (f"{choice.label()}, chosen on validation ({metrics[-1]} averaged over the "
-                    f"held-out training files of {scores['action'].nunique()} actions, "
-                    f"{n_choices} choices); no training")
-            for action in actions:
-                own = action in ctx.trainable.get(dataset, ())
-                for protocol in protocols:
-                    ev = ctx.reference.nearest(dataset, action, protocol, t_out, choice)
-                    rows += summary_rows(dataset, protocol, NEAREST, action, ev.summary(), t_out,
-                                         len(ev.windows), metrics, note=note if own else
-                                         note + "; no training file of its own: matched "
-                                                "against every action's")
-    table = attach_paper(with_aggregates(rows), "zero_velocity", {}, real_data=not ctx.synthetic)
-    return table, pd.concat(grids, ignore_index=True)
-
-
 # claim -> (better, worse, table, horizon, actions, datasets, kind): the paper's comparisons
 # of its models with the trained baselines (Tables 1 and 2; Table 2 is Table 1(b)'s first
 # frames on its three actions). The paper has RRNN on Human3.6M only, and calls SkelNet
@@ -289,7 +234,7 @@ def ledger_rows(ctx: Context, evals: dict[str, dict], ours: dict[tuple, dict]) -
     ``ours``: ours_evaluations()."""
     p = ctx.profile
     budgets = {"SkelNet": f"SkelNet {p.iterations:,}, seeds {list(p.seeds)}",
-               "Skel-TNet": skeltnet_budget_note(ctx), **{m: budget_note(ctx, m) for m in OURS}}
+               "Skel-TNet": skeltnet_budget_note(ctx.profile), **{m: budget_note(ctx, m) for m in OURS}}
 
     def baseline(method, t_out):
         return {pr: side({(d, a): e for (m, d, a, t), e in ev.items() if m == method and t == t_out})

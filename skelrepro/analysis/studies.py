@@ -5,7 +5,7 @@ CMU one pooled model), trained to the profile's study budget. Noise is applied b
 harness, in training (``training/loop.py``) and in evaluation (``evaluation.test_noise``), never
 inside a model, so any predictor can be put through Table 4.
 
-Eight test windows are few: :func:`paired_difference` compares two methods window by
+Eight test windows are few: ``compare.gap`` compares two methods window by
 window on the same windows and bootstraps over windows, so a claim can be checked against
 the 256-window protocol rather than read off the 8-window averages.
 """
@@ -18,10 +18,9 @@ from skelrepro.data.parts import get_partition
 from skelrepro.eval.compare import gap, side
 from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
-from skelrepro.experiments.headline import regime_note
 from skelrepro.experiments.plan import (BUDGET_CHECK, LONG, NOISE_LEVELS, NOISE_READINGS, TABLE3,
                                         TABLE3_EXTRA, noise_std, reading_iterations, study_runs)
-from skelrepro.experiments.rows import study_seed_note
+from skelrepro.experiments.rows import regime_note, study_seed_note
 from skelrepro.models.skelnet import FAMILY as SKELNET
 from skelrepro.reporting.paper import PAPER, T4_PARAMETERS
 from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
@@ -103,16 +102,6 @@ CLAIMS = {
 }
 # the claims that are not "better beats worse" (compare.KINDS)
 CLAIM_KINDS = {"the long prior does not help (H3.6M)": "no better"}
-
-
-def paired_difference(better: dict, worse: dict, n_boot: int = 2000, seed: int = 0) -> dict:
-    """Mean over actions of (worse - better) MoF (at the evaluations' horizon), compared
-    window by window, with its 95% window-bootstrap interval (compare.gap).
-
-    ``better``/``worse``: {(dataset, action): Evaluation} on the same windows.
-    """
-    g = gap(side(better), side(worse), n_boot=n_boot, seed=seed)
-    return {k: g[k] for k in ("difference", "ci_low", "ci_high", "actions", "windows")}
 
 
 def claims_table(evaluations: dict[str, dict[str, dict]]) -> pd.DataFrame:
