@@ -18,6 +18,7 @@ from skelrepro.eval.compare import gap, side
 from skelrepro.experiments.context import context
 from skelrepro.experiments.evaldata import evaluate_runs
 from skelrepro.experiments.plan import SHORT, baseline_runs, skeltnet_runs
+from skelrepro.training.loop import TrainRequest
 from skelrepro.training.scheduler import train_runs
 
 
@@ -36,8 +37,8 @@ def main() -> None:
         label, plan = "RRNN", baseline_runs(ctx.avail, ctx.profile)
     fp32 = {a: plan[(label, "h36m", a, SHORT)] for a in args.actions}
     bf16 = {a: dataclasses.replace(r, variant=f"{r.variant}_bf16") for a, r in fp32.items()}
-    train_runs(list(fp32.values()) + list(bf16.values()), ctx.root, ctx.data_id, budget,
-               device=ctx.device, jobs=1)
+    train_runs(list(fp32.values()) + list(bf16.values()),
+               TrainRequest(ctx.root, ctx.data_id, budget, device=ctx.device), jobs=1)
     print(f"{label} MoF10 at {budget:,} iterations ({ctx.profile.name} profile), fp32 / bf16")
     for protocol in ctx.profile.protocols:
         evals = {}

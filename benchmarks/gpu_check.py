@@ -36,6 +36,7 @@ from skelrepro.experiments.cost import cost_table, load_speeds, scaled
 from skelrepro.experiments.evaldata import available, run_actions, run_eval_data
 from skelrepro.experiments.plan import TABLES, baseline_runs, skeltnet_runs
 from skelrepro.experiments.profiles import get_profile
+from skelrepro.training.loop import TrainRequest
 from skelrepro.training.scheduler import set_threads, train_runs
 from skelrepro.training.snapshots import load_snapshot, predictor
 
@@ -57,7 +58,7 @@ def train_and_score(runs, avail, root: Path, iterations: int, device: str, cache
     for family in ORDER:
         mine = [r for r in runs if r.family == family]
         start = time.perf_counter()
-        train_runs(mine, root, did, iterations, cache=cache, device=device, progress=False)
+        train_runs(mine, TrainRequest(root, did, iterations, cache=cache, device=device, progress=False))
         seconds[family] = (time.perf_counter() - start) / (iterations * len(mine)) * 1000
     for run in runs:
         predict = predictor(load_snapshot(run, did, iterations, device, cache), device)

@@ -11,6 +11,7 @@ from skelrepro.data.manifest import data_id
 from skelrepro.experiments.evaldata import available, evaluate_runs
 from skelrepro.training.checkpoints import DamagedFile, checkpoint_path, resume_iteration
 from skelrepro.training.runs import RunConfig, run_dir, snapshot_path
+from skelrepro.training.loop import TrainRequest
 from skelrepro.training.scheduler import train_runs
 from skelrepro.training.snapshots import load_snapshot
 
@@ -29,11 +30,11 @@ def test_a_damaged_checkpoint_is_set_aside_and_the_run_ends_with_the_same_weight
         run, damage, synthetic_root, tmp_path, capsys):
     did = data_id(synthetic_root)
     clean, hurt = tmp_path / "clean", tmp_path / "hurt"
-    train_runs([run], synthetic_root, did, 6, cache=clean, progress=False)
-    train_runs([run], synthetic_root, did, 3, cache=hurt, progress=False)  # checkpointed at 3
+    train_runs([run], TrainRequest(synthetic_root, did, 6, cache=clean, progress=False))
+    train_runs([run], TrainRequest(synthetic_root, did, 3, cache=hurt, progress=False))  # checkpointed at 3
     checkpoint_path(run, did, hurt).write_bytes(damage)
     assert resume_iteration(run, did, hurt) == 0  # planned as a fresh start
-    train_runs([run], synthetic_root, did, 6, cache=hurt, progress=False)
+    train_runs([run], TrainRequest(synthetic_root, did, 6, cache=hurt, progress=False))
     err = capsys.readouterr().err
     assert "checkpoint.pt: damaged checkpoint of" in err and "set aside" in err
     assert (run_dir(run, did, hurt) / "checkpoint.pt.damaged").read_bytes() == damage
@@ -44,7 +45,7 @@ def test_a_damaged_checkpoint_is_set_aside_and_the_run_ends_with_the_same_weight
 def test_a_damaged_snapshot_is_refused_with_the_run_the_file_and_the_fix(synthetic_root, tmp_path, monkeypatch):
     monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path))
     did = data_id(synthetic_root)
-    train_runs([SKELNET], synthetic_root, did, 4, progress=False)
+    train_runs([SKELNET], TrainRequest(synthetic_root, did, 4, progress=False))
     path = snapshot_path(SKELNET, did, 4)
     path.write_bytes(path.read_bytes()[:100])  # truncated
     with pytest.raises(DamagedFile) as info:
@@ -60,8 +61,8 @@ def test_a_damaged_snapshot_is_refused_with_the_run_the_file_and_the_fix(synthet
 
 def test_a_damaged_config_file_is_written_anew(synthetic_root, tmp_path):
     did = data_id(synthetic_root)
-    train_runs([CRNN], synthetic_root, did, 2, cache=tmp_path, progress=False)
+    train_runs([CRNN], TrainRequest(synthetic_root, did, 2, cache=tmp_path, progress=False))
     config = run_dir(CRNN, did, tmp_path) / "config.json"
     config.write_text('{"key": ')
-    train_runs([CRNN], synthetic_root, did, 4, cache=tmp_path, progress=False)
+    train_runs([CRNN], TrainRequest(synthetic_root, did, 4, cache=tmp_path, progress=False))
     assert json.loads(config.read_text())["key"] == CRNN.key(did)

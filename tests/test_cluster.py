@@ -17,6 +17,7 @@ from skelrepro.reporting.tables import summary_rows, with_aggregates
 from skelrepro.training.checkpoints import checkpoint_path, resume_iteration
 from skelrepro.training.executors import DaskCluster, LocalPool
 from skelrepro.training.runs import RunConfig, snapshot_path
+from skelrepro.training.loop import TrainRequest
 from skelrepro.training.scheduler import train_runs
 
 distributed = pytest.importorskip("distributed", reason="the cluster extra is not installed")
@@ -49,10 +50,10 @@ def test_a_dask_cluster_trains_the_plan_to_the_local_pools_bytes(cluster, synthe
     did = data_id(synthetic_root)
     local, dask = tmp_path / "local", tmp_path / "dask"
     start = time.perf_counter()
-    train_runs(RUNS, synthetic_root, did, 6, (3,), cache=local, progress=False, executor=LocalPool(2))
+    train_runs(RUNS, TrainRequest(synthetic_root, did, 6, (3,), cache=local, progress=False), executor=LocalPool(2))
     local_s = time.perf_counter() - start
     start = time.perf_counter()
-    train_runs(RUNS, synthetic_root, did, 6, (3,), cache=dask, progress=False,
+    train_runs(RUNS, TrainRequest(synthetic_root, did, 6, (3,), cache=dask, progress=False),
                executor=DaskCluster(cluster.scheduler_address))
     dask_s = time.perf_counter() - start
     print(f"local pool {local_s:.1f} s, Dask cluster {dask_s:.1f} s")
@@ -73,7 +74,7 @@ def test_a_worker_killed_mid_run_loses_no_work(cluster, synthetic_root, tmp_path
     did = data_id(synthetic_root)
     runs = [RunConfig("h36m", a, 10, variant="long_prior") for a in ("smoking", "walking")]
     whole, killed = tmp_path / "whole", tmp_path / "killed"
-    train_runs(runs, synthetic_root, did, KILLED_RUN, cache=whole, progress=False, checkpoint_every=20)
+    train_runs(runs, TrainRequest(synthetic_root, did, KILLED_RUN, cache=whole, progress=False, checkpoint_every=20))
     with distributed.Client(cluster.scheduler_address) as client:
         pids = client.run(os.getpid)
         errors = []
@@ -97,7 +98,7 @@ def test_a_worker_killed_mid_run_loses_no_work(cluster, synthetic_root, tmp_path
 
 def _train_catching(errors, runs, root, did, cache, cluster):
     try:
-        train_runs(runs, root, did, KILLED_RUN, cache=cache, progress=False, checkpoint_every=20,
+        train_runs(runs, TrainRequest(root, did, KILLED_RUN, cache=cache, progress=False, checkpoint_every=20),
                    executor=DaskCluster(cluster.scheduler_address))
     except Exception as exc:  # surfaces in the test's assertion
         errors.append(exc)

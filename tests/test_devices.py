@@ -14,6 +14,7 @@ import torch
 from skelrepro.data.manifest import data_id
 from skelrepro.training.runs import RunConfig, load_for_run, snapshot_path
 from skelrepro.training.sampler import TrainSampler
+from skelrepro.training.loop import TrainRequest
 from skelrepro.training.scheduler import plan_groups, train_runs
 
 REPO = Path(__file__).resolve().parents[1]
@@ -38,7 +39,7 @@ def test_the_device_path_trains_every_loop_to_the_same_weights(synthetic_root, t
     """"cpu:0" takes the accelerator branches (device-side batches and noise) on the CPU."""
     did = data_id(synthetic_root)
     for device in ("cpu", "cpu:0"):
-        train_runs(RUNS, synthetic_root, did, 3, cache=tmp_path / device, device=device, progress=False)
+        train_runs(RUNS, TrainRequest(synthetic_root, did, 3, cache=tmp_path / device, device=device, progress=False))
     for run in RUNS:
         a, b = (torch.load(snapshot_path(run, did, 3, tmp_path / d))["state"] for d in ("cpu", "cpu:0"))
         assert all(torch.equal(a[k], b[k]) for k in a), run.label()
@@ -77,7 +78,7 @@ def test_the_paper_budget_studies_run_end_to_end_at_a_tiny_budget(synthetic_root
 def test_a_cuda_run_trains_what_the_cpu_trains(synthetic_root, tmp_path):
     did = data_id(synthetic_root)
     for device in ("cpu", "cuda"):
-        train_runs(RUNS[:2], synthetic_root, did, 5, cache=tmp_path / device, device=device, progress=False)
+        train_runs(RUNS[:2], TrainRequest(synthetic_root, did, 5, cache=tmp_path / device, device=device, progress=False))
     for run in RUNS[:2]:
         a, b = (torch.load(snapshot_path(run, did, 5, tmp_path / d), map_location="cpu")["state"]
                 for d in ("cpu", "cuda"))

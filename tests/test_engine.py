@@ -75,7 +75,7 @@ def test_engine_runs_share_the_pool_and_the_predictor_seam(synthetic_root, tmp_p
     monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
     did = data_id(synthetic_root)
     skel = RunConfig("h36m", "walking", 10)
-    train_runs([CRNN_RUN, skel], synthetic_root, did, 3, progress=False)
+    train_runs([CRNN_RUN, skel], TrainRequest(synthetic_root, did, 3, progress=False))
     evals = ex.evaluate_runs([CRNN_RUN, skel], synthetic_root, ex.available(synthetic_root), 3, "srnn8")
     crnn_ev, skel_ev = evals[(CRNN_RUN, "walking")], evals[(skel, "walking")]
     assert crnn_ev.pred.shape == skel_ev.pred.shape == (8, 10, 99)
@@ -112,7 +112,7 @@ def test_merging_trains_on_its_frozen_upstream_snapshots(synthetic_root, tmp_pat
     merging = _merging_run(3, t_out=t_out)
     with pytest.raises(DataError, match="no snapshot of long_prior h36m/walking"):
         train([merging], TrainRequest(synthetic_root, did, 4, progress=False))
-    train_runs([u.run for u in merging.upstream], synthetic_root, did, 3, progress=False)
+    train_runs([u.run for u in merging.upstream], TrainRequest(synthetic_root, did, 3, progress=False))
     before = {k: v.clone() for k, v in snapshots.load_snapshot(merging.upstream[1].run, did, 3).state_dict().items()}
     train([merging], TrainRequest(synthetic_root, did, 4, progress=False))
     model = snapshots.load_snapshot(merging, did, 4)

@@ -21,6 +21,7 @@ from skelrepro.models.family import Family, Forecaster, ModelConfig, dims
 from skelrepro.reporting.tables import summary_rows, with_aggregates
 from skelrepro.training.checkpoints import resume_iteration
 from skelrepro.training.runs import RunConfig, snapshot_path
+from skelrepro.training.loop import TrainRequest
 from skelrepro.training.scheduler import train_runs
 
 
@@ -74,9 +75,9 @@ def test_a_new_family_trains_resumes_evaluates_and_tables_through_the_harness(li
     assert budget == 8
     job = Job("linear", (run,), budget, snapshots=(4,))
 
-    train_runs(list(job.runs), synthetic_root, did, 4, job.snapshots)  # killed at 4, resumed
+    train_runs(list(job.runs), TrainRequest(synthetic_root, did, 4, job.snapshots))  # killed at 4, resumed
     assert resume_iteration(run, did) == 4
-    train_runs(list(job.runs), synthetic_root, did, job.iterations, job.snapshots)
+    train_runs(list(job.runs), TrainRequest(synthetic_root, did, job.iterations, job.snapshots))
     assert resume_iteration(run, did) == 8
     assert snapshot_path(run, did, 4).is_file() and snapshot_path(run, did, 8).is_file()
 

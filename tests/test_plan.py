@@ -60,7 +60,7 @@ def test_a_snapshot_that_was_not_kept_is_an_error(synthetic_root, tmp_path):
     run = RunConfig("h36m", "walking", 10)
     train([run], TrainRequest(synthetic_root, did, 6, cache=tmp_path, progress=False))
     with pytest.raises(ValueError, match="without keeping a snapshot at 4"):
-        train_runs([run], synthetic_root, did, 4, cache=tmp_path, progress=False)
+        train_runs([run], TrainRequest(synthetic_root, did, 4, cache=tmp_path, progress=False))
 
 
 def test_cmu_gap_runs_hold_validation_out_and_change_one_thing_each():

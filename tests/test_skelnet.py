@@ -165,7 +165,7 @@ def test_a_run_resumes_whatever_it_is_stacked_with(synthetic_root, tmp_path):
                 stop_after=5, progress=False))  # both checkpointed at 4
     assert resume_iteration(b, did, tmp_path / "x") == 4
     train([c], TrainRequest(synthetic_root, did, 4, cache=tmp_path / "x", progress=False))  # c alone to 4
-    train_runs([b, c], synthetic_root, did, 8, cache=tmp_path / "x", progress=False)  # new stack
+    train_runs([b, c], TrainRequest(synthetic_root, did, 8, cache=tmp_path / "x", progress=False))  # new stack
     train([b], TrainRequest(synthetic_root, did, 8, cache=tmp_path / "y", progress=False))
     for key, value in torch.load(snapshot_path(b, did, 8, tmp_path / "y"))["state"].items():
         assert torch.equal(torch.load(snapshot_path(b, did, 8, tmp_path / "x"))["state"][key], value)
@@ -317,8 +317,8 @@ def test_two_trainers_sharing_a_cache_never_train_one_run_twice(synthetic_root, 
     held, free = RunConfig("h36m", "walking", 10), RunConfig("h36m", "eating", 10)
     with run_lock(held, did, cache) as got:  # "another process" is training ``held``
         assert got
-        other = threading.Thread(target=train_runs, args=([held, free], synthetic_root, did, 3),
-                                 kwargs={"cache": cache, "progress": False})
+        other = threading.Thread(target=train_runs, args=(
+            [held, free], TrainRequest(synthetic_root, did, 3, cache=cache, progress=False)))
         other.start()
         for _ in range(600):  # it trains what it can, then waits
             if snapshot_path(free, did, 3, cache).exists():
@@ -343,8 +343,8 @@ def test_a_trainer_locks_a_run_only_when_it_starts_it(synthetic_root, tmp_path, 
             release.wait(60)
         real(runs, *a, **k)
     monkeypatch.setattr(tr, "train", slow)
-    worker = threading.Thread(target=tr.train_runs, args=([first, later], synthetic_root, did, 2),
-                              kwargs={"cache": cache, "progress": False})
+    worker = threading.Thread(target=tr.train_runs, args=(
+        [first, later], TrainRequest(synthetic_root, did, 2, cache=cache, progress=False)))
     worker.start()
     assert started.wait(60)
     for name, run in (("first", first), ("later", later)):

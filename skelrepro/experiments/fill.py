@@ -26,6 +26,7 @@ from skelrepro.store.record import StoreError
 from skelrepro.training.checkpoints import run_lock
 from skelrepro.training.executors import LocalPool
 from skelrepro.training.runs import RunConfig, snapshot_path
+from skelrepro.training.loop import TrainRequest
 from skelrepro.training.scheduler import plan_groups, train_runs
 
 # What readers miss first: notebook 04's and 08's runs (their tables are the stale ones),
@@ -265,5 +266,6 @@ def _train(unit: Unit, ctx, executor, progress: bool) -> None:
         _, target, snaps = key
         todo = [r for r in groups[key] if not snapshot_path(r, ctx.data_id, target).exists()]
         if todo:
-            train_runs(todo, ctx.root, ctx.data_id, target, tuple(s for s in snaps if s < target),
-                       device=ctx.device, progress=progress, executor=executor)
+            request = TrainRequest(ctx.root, ctx.data_id, target, tuple(s for s in snaps if s < target),
+                                   device=ctx.device, progress=progress)
+            train_runs(todo, request, executor=executor)

@@ -134,7 +134,8 @@ class Family:
             raise ValueError(f"unknown {self.name} variant {variant!r}; known: "
                              f"{', '.join(self.variants)}") from None
 
-    def model(self, variant: str, dataset: str, t_out: int = 10, seed: int = 0, train: Any = None) -> nn.Module:
+    def model(self, variant: str, dataset: str, t_out: int = 10, seed: int = 0,
+              train: Any = None) -> nn.Module:
         """An untrained model of ``variant`` (upstream models, if it reads any, not loaded)."""
         return self.build(Build(self.config(variant), dataset, t_out,
                                 (torch.Generator().manual_seed(seed),), (), train))
@@ -148,8 +149,9 @@ class Family:
 
     def check(self) -> None:
         """What the registry holds a family to: a name, variants that are ModelConfigs
-        (frozen dataclasses: dataclasses refuses a mutable subclass), a positive budget, a stream for each of a run's needs, and a builder
-        that builds every variant into a model with parameters."""
+        (frozen dataclasses: dataclasses refuses a mutable subclass), a positive budget, a
+        stream for each of a run's needs, and a builder that builds a model keeping the
+        contract, with parameters."""
         where = f"model family {self.name!r}"
         if not self.name or not self.name.isidentifier():
             raise ValueError(f"{where}: its name must be an identifier")

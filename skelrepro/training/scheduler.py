@@ -12,7 +12,6 @@ from __future__ import annotations
 from contextlib import ExitStack
 from dataclasses import replace
 from pathlib import Path
-
 import torch
 
 from skelrepro.models.registry import get_family
@@ -94,30 +93,18 @@ def _worker(task: tuple[list[RunConfig], TrainRequest]) -> bool:
     return True
 
 
-def train_runs(
-    runs: list[RunConfig],
-    root: str | Path,
-    data_id: str,
-    iterations: int,
-    snapshots: tuple[int, ...] = (),
-    cache: Path | None = None,
-    device: str = "cpu",
-    jobs: int = 1,
-    progress: bool = True,
-    executor: LocalPool | DaskCluster | None = None,
-    checkpoint_every: int = 1000,
-) -> None:
-    """Train every run that has no snapshot at ``iterations`` yet (others are reused).
+def train_runs(runs: list[RunConfig], request: TrainRequest, jobs: int = 1,
+               executor: LocalPool | DaskCluster | None = None) -> None:
+    """Train every run that has no snapshot at ``request.iterations`` yet (others are reused).
 
     The tasks run on ``executor``: by default ``jobs`` local processes with one torch thread
     each (executors.py). Each run is locked while it trains, from the moment its task
     starts: a second ``train`` sharing the cache trains the runs this one has not reached,
     then waits for the rest and reuses what they became.
     """
-    request = TrainRequest(str(root), data_id, iterations, tuple(snapshots), cache, device,
-                           checkpoint_every, progress=progress)
-    request = replace(request, cache=request.where())
-    cache = request.cache
+    request = replace(request, root=str(request.root), snapshots=tuple(request.snapshots),
+                      cache=request.where())
+    data_id, iterations, cache = request.data_id, request.iterations, request.cache
     executor = executor or LocalPool(jobs)
 
     def pending() -> list[RunConfig]:
