@@ -4,8 +4,8 @@
     python benchmarks/train_speed.py --family crnn [--t-out 10]
     python benchmarks/train_speed.py --family rrnn [--t-out 10]
     python benchmarks/train_speed.py --family css
-    python benchmarks/train_speed.py --save   # every family's library step at T = 10 and 25,
-                                              # written as the speeds `train --plan` reads
+    python benchmarks/train_speed.py --save   # every registered family's library step at T = 10
+                                              # and 25, written as the speeds `train --plan` reads
 
 Compares (1 torch thread, batch 16, code widths 128-256-128, long-term rollout):
   naive      a textbook port (five nn.Sequential branches, autograd, torch.optim.SGD),
@@ -44,8 +44,10 @@ import torch
 from torch import nn
 
 from skelrepro.data.parts import get_partition
+from skelrepro.data.specs import get_spec
 from skelrepro.experiments.cost import SPEEDS
 from skelrepro.models.crnn import CRNN
+from skelrepro.models.family import dims
 from skelrepro.models.crnn import VARIANTS as CRNN_VARIANTS
 from skelrepro.models.css import CSS, PADDING
 from skelrepro.models.css import VARIANTS as CSS_VARIANTS
@@ -53,6 +55,7 @@ from skelrepro.models.merging import VARIANTS as MERGING_VARIANTS
 from skelrepro.models.merging import Merging
 from skelrepro.models.rrnn import RRNN
 from skelrepro.models.rrnn import VARIANTS as RRNN_VARIANTS
+from skelrepro.models.registry import FAMILIES, get_family
 from skelrepro.models.skelnet import VARIANTS, ClippedSGD, StackedSkelNet
 from skelrepro.training.runs import TrainConfig
 from skelrepro.training.scheduler import set_threads
@@ -161,10 +164,29 @@ def merging_cases(t: int, b: int) -> dict:
     return {"library": (1, lambda: model.train_step(draw, t, opt, None))}
 
 
-# the case that is the library's own training step, per family
-LIBRARY = {"skelnet": (skelnet_cases, "K=15"), "crnn": (crnn_cases, "lockstep"),
-           "rrnn": (rrnn_cases, "library"), "css": (css_cases, "gan"),
-           "merging": (merging_cases, "library")}
+def generic_cases(family: str):
+    """A family without cases of its own here: its first variant's ``train_step`` on random
+    H3.6M windows, as the loop draws them for a run that trains alone."""
+    def cases(t: int, b: int) -> dict:
+        f = get_family(family)
+        model = f.model(next(iter(f.variants)), "h36m", t, train=TrainConfig()).train()
+        opt, _ = model.configure_optimizer()
+        actions, gen = [get_spec("h36m").actions[0]] * b, torch.Generator().manual_seed(0)
+        draw = lambda: (torch.randn(b, model.config.observed + t, dims("h36m")), actions)  # noqa: E731
+        return {"library": (1, lambda: model.train_step(draw, t, opt, gen))}
+    return cases
+
+
+# the case that is the library's own training step, per family with cases of its own
+CASES = {"skelnet": (skelnet_cases, "K=15"), "crnn": (crnn_cases, "lockstep"),
+         "rrnn": (rrnn_cases, "library"), "css": (css_cases, "gan"),
+         "merging": (merging_cases, "library")}
+
+
+def library(family: str):
+    """(cases, the library's case) of a registered family."""
+    get_family(family)  # refuses an unknown name
+    return CASES.get(family, (generic_cases(family), "library"))
 
 
 def measure(cases: dict, seconds: float, rounds: int) -> tuple[dict, dict]:
@@ -194,7 +216,8 @@ def save_speeds(seconds: float, rounds: int, note: str) -> None:
     """Every family's library step at T = 10 and 25 (CSS predicts 25 frames whatever the
     horizon), one thread, batch 16: the speeds ``train --plan`` estimates core-hours from."""
     ms = {}
-    for family, (cases_of, name) in LIBRARY.items():
+    for family in FAMILIES:
+        cases_of, name = library(family)
         for t in (10, 25):
             cases = cases_of(t, 16)
             med, _ = measure({name: cases[name]}, seconds, rounds)
@@ -213,7 +236,7 @@ def main() -> None:
     parser.add_argument("--t-out", type=int, default=25)
     parser.add_argument("--seconds", type=float, default=5.0, help="per case and round")
     parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--family", choices=("skelnet", "crnn", "rrnn", "css"), default="skelnet")
+    parser.add_argument("--family", choices=tuple(FAMILIES), default="skelnet")
     parser.add_argument("--save", action="store_true", help=save_speeds.__doc__.split(":")[0])
     parser.add_argument("--note", default="", help="with --save: how the machine was loaded")
     args = parser.parse_args()
@@ -222,8 +245,7 @@ def main() -> None:
         save_speeds(args.seconds, args.rounds, args.note)
         return
     t, b = args.t_out, 16
-    cases = {"skelnet": skelnet_cases, "crnn": crnn_cases, "rrnn": rrnn_cases,
-             "css": css_cases}[args.family](t, b)
+    cases = library(args.family)[0](t, b)
     med, samples = measure(cases, args.seconds, args.rounds)
     print(f"{args.family}, T_out={t}, batch {b}, 1 thread, median of {args.rounds} interleaved rounds")
     for name, ms in med.items():
@@ -232,6 +254,8 @@ def main() -> None:
     if args.family == "css":
         print(f"  speed-up denormals / gan: {med['denormals'] / med['gan']:.2f}x;  "
               f"gan / no_gan: {med['gan'] / med['no_gan']:.2f}x")
+        return
+    if args.family not in ("skelnet", "crnn", "rrnn"):
         return
     if args.family != "skelnet":
         fast = "lockstep" if args.family == "crnn" else "library"

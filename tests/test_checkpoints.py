@@ -59,6 +59,7 @@ def test_a_damaged_snapshot_is_refused_with_the_run_the_file_and_the_fix(synthet
         load_snapshot(SKELNET, did, 4)
 
 
+@pytest.mark.slow
 def test_a_damaged_config_file_is_written_anew(synthetic_root, tmp_path):
     did = data_id(synthetic_root)
     train_runs([CRNN], TrainRequest(synthetic_root, did, 2, cache=tmp_path, progress=False))

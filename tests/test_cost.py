@@ -26,6 +26,7 @@ def _plan(root, out, capsys) -> dict:
     return {row["table"]: row for row in out["tables"]}
 
 
+@pytest.mark.slow
 def test_the_plan_prices_every_table_and_subtracts_what_the_cache_holds(synthetic_root, out, capsys):
     speeds = load_speeds()
     before = _plan(synthetic_root, out, capsys)
@@ -45,6 +46,7 @@ def test_the_plan_prices_every_table_and_subtracts_what_the_cache_holds(syntheti
     assert after["total (distinct runs)"]["to train"] == total["to train"] - 10
 
 
+@pytest.mark.slow
 def test_a_run_halfway_counts_what_is_left(synthetic_root, out):
     ctx = context("smoke", str(synthetic_root), out_dir=out)
     (job,) = ctx.jobs_for("crnn_curve")

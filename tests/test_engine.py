@@ -105,6 +105,7 @@ def _merging_run(iteration: int, variant: str = "merging", t_out: int = 10) -> R
                      upstream=(Upstream(spatial, iteration), Upstream(temporal, iteration)))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("t_out", [10, 25])  # short-term (the cpu profile's) and long-term
 def test_merging_trains_on_its_frozen_upstream_snapshots(synthetic_root, tmp_path, monkeypatch, t_out):
     monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))

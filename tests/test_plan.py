@@ -1,7 +1,6 @@
 """The plan: which runs each table trains, at which budget, and which snapshots it keeps."""
 import dataclasses
-import hashlib
-import json
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -201,19 +200,24 @@ def test_every_family_curve_holds_out_validation(name):
         assert profile.budget(family) in (*curve.snapshots, curve.iterations), (name, family)
 
 
-# The cpu plan on our copy of the data (manifest-3345be40c2967b32): every job's runs, budget
-# and snapshots, as their cache keys. Today's run cache holds these runs; a change that moves
-# a key orphans them (hours of training), so it must be deliberate: update the digest then.
+# The cpu plan on our copy of the data (manifest-3345be40c2967b32): every job's runs as
+# their cache keys, with the job's budget and snapshots (tests/cpu_plan_keys.txt). The run
+# cache and the results store hold these runs; a change that moves a key orphans them
+# (hours of training), so it must be deliberate: remove the moved lines then. A new job or
+# run adds lines and breaks nothing.
 CPU_PLAN_DATA_ID = "manifest-3345be40c2967b32"
-CPU_PLAN_DIGEST = "ed717f410408b676ce0c1c8be5b0108ad1b2f8aae84e680a17aafbff75ff6ebb"  # CSS at code version 3
+CPU_PLAN_KEYS = Path(__file__).with_name("cpu_plan_keys.txt")
 
 
 @pytest.mark.realdata
 def test_the_cpu_plan_keeps_the_cache_keys_of_the_cached_runs(real_root):
     did = data_id(real_root)
     if did != CPU_PLAN_DATA_ID:
-        pytest.skip(f"the digest is of {CPU_PLAN_DATA_ID}; {real_root} is {did}")
+        pytest.skip(f"the keys are of {CPU_PLAN_DATA_ID}; {real_root} is {did}")
     ctx = context("cpu", str(real_root))  # writes nothing
-    plan = [[j.table, j.iterations, list(j.snapshots), [r.key(did) for r in j.runs]]
-            for j in jobs(TABLES, ctx.avail, ctx.profile, ctx.own)]
-    assert hashlib.sha256(json.dumps(plan, sort_keys=True).encode()).hexdigest() == CPU_PLAN_DIGEST
+    plan = {f"{j.table} {r.key(did)} {j.iterations} {','.join(map(str, j.snapshots)) or '-'}"
+            for j in jobs(TABLES, ctx.avail, ctx.profile, ctx.own) for r in j.runs}
+    pinned = [line for line in CPU_PLAN_KEYS.read_text().splitlines() if not line.startswith("#")]
+    assert len(pinned) == 472
+    lost = [line for line in pinned if line not in plan]
+    assert not lost, f"{len(lost)} pinned runs are no longer planned as they were: {lost[:3]}"

@@ -20,6 +20,7 @@ def out(tmp_path_factory):
     return tmp_path_factory.mktemp("reference")
 
 
+@pytest.mark.slow
 def test_the_data_tables_are_the_same_read_back_without_the_data(out):
     ctx = context("smoke", None, out_dir=str(out), jobs=1)
     made = (evaldata.zero_velocity_table(ctx, ctx.profile.protocols), *baselines.nearest(ctx),

@@ -171,6 +171,7 @@ def test_a_run_resumes_whatever_it_is_stacked_with(synthetic_root, tmp_path):
         assert torch.equal(torch.load(snapshot_path(b, did, 8, tmp_path / "x"))["state"][key], value)
 
 
+@pytest.mark.slow
 def test_sgd_step_learns_each_models_own_target():
     """Two stacked models, two constant-velocity worlds: each loss falls, each on its own."""
     torch.manual_seed(0)

@@ -236,6 +236,7 @@ def test_hours_stop_before_a_unit_that_does_not_fit(ctx):
     assert report.recorded == [] and report.skipped and not report.stopped.startswith("the") and not store_for(ctx).keys()
 
 
+@pytest.mark.slow
 def test_the_plan_counts_records_held_and_missing(ctx, capsys, synthetic_root, tmp_path):
     fill(ctx, 1.0, ("crnn_curve",), log=lambda m: None)
     assert main(["train", "--profile", "smoke", "--data", str(synthetic_root), "--out", str(tmp_path / "out"),
