@@ -13,7 +13,7 @@ from skelrepro.data.synthetic import write_synthetic
 from skelrepro.experiments.context import context
 from skelrepro.experiments.cost import cost_table, load_speeds
 from skelrepro.experiments.fill import fill
-from skelrepro.experiments.plan import JOBS, TABLES
+from skelrepro.experiments.plan import job_specs
 from skelrepro.experiments.records import store_for
 from skelrepro.experiments.reference import REWRITE
 from skelrepro.reporting.provenance import display_path
@@ -85,9 +85,10 @@ def main(argv: list[str] | None = None) -> int:
     scheck.add_argument("path", nargs="?", default="results/store")
     train = sub.add_parser("train", help="train every run a profile's tables need")
     train.add_argument("--profile", default="cpu")
-    train.add_argument("--tables", nargs="*", default=list(TABLES), choices=TABLES, metavar="TABLE",
+    specs = job_specs()  # with any family registered by now
+    train.add_argument("--tables", nargs="*", default=list(specs), choices=tuple(specs), metavar="TABLE",
                        help="the jobs to train (default: all): " + "; ".join(
-                           f"{name} (notebook {spec.notebook})" for name, spec in JOBS.items()))
+                           f"{name} (notebook {spec.notebook})" for name, spec in specs.items()))
     train.add_argument("--data", required=True)
     train.add_argument("--jobs", type=int, default=2, help="local processes (one thread each)")
     train.add_argument("--device", default="cpu")

@@ -4,20 +4,25 @@ harness's own path: plan, train, resume, evaluate, table."""
 from __future__ import annotations
 
 import dataclasses
+import io
+import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 import torch.nn.functional as F
 from torch import nn
 
+from skelrepro.__main__ import main
 from skelrepro.data.manifest import data_id
 from skelrepro.experiments.evaldata import available, evaluate_runs
 from skelrepro.experiments.plan import Job
 from skelrepro.experiments.profiles import get_profile
 from skelrepro.models import registry
-from skelrepro.models.family import Family, Forecaster, ModelConfig, dims
+from skelrepro.models.family import CurveRun, Family, Forecaster, ModelConfig, dims
 from skelrepro.reporting.tables import summary_rows, with_aggregates
 from skelrepro.training.checkpoints import resume_iteration
 from skelrepro.training.runs import RunConfig, snapshot_path
@@ -134,3 +139,33 @@ def test_a_family_that_breaks_the_contract_is_refused_when_it_is_added(family, w
         registry.register(family)
     assert family.name not in registry.FAMILIES
 
+
+
+def test_a_family_in_one_file_and_one_registry_line_reaches_train_plan_and_the_benchmark(
+        monkeypatch, tmp_path, synthetic_root, capsys):
+    """Its learning-curve job (``Family.curve``) is a table of ``train``: priced by
+    ``--plan`` (no speed measured for it), trained and recorded by ``train --tables``, and
+    timed by the benchmark, which reads the registry."""
+    family = dataclasses.replace(LINEAR, curve=CurveRun("08", "h36m", "walking", 10))
+    monkeypatch.setitem(registry.FAMILIES, family.name, family)  # the registry line
+    monkeypatch.setenv("SKELREPRO_CACHE", str(tmp_path / "cache"))
+    args = ["train", "--profile", "smoke", "--data", str(synthetic_root), "--out", str(tmp_path / "out"),
+            "--tables", "linear_curve", "--jobs", "1"]
+    assert main(args + ["--plan", "--format", "csv"]) == 0
+    plan = pd.read_csv(io.StringIO(capsys.readouterr().out)).set_index("table")
+    assert plan.loc["linear_curve", "runs"] == 1 and plan.loc["linear_curve", "to train"] == 8
+    assert "speed not measured: linear" in plan.loc["linear_curve", "note"]
+    assert main(args) == 0
+    run = RunConfig("h36m", "walking", 10, family="linear", variant="linear", holdout=True)
+    did = data_id(synthetic_root)
+    assert snapshot_path(run, did, 8).is_file()  # its official budget: no profile lists it
+    assert (tmp_path / "out" / "store" / "smoke" / f"{run.key(did)}.npz").is_file()  # its record
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    try:
+        import train_speed
+    finally:
+        sys.path.pop(0)
+    assert "linear" in train_speed.FAMILIES
+    cases, name = train_speed.library("linear")
+    k, step = cases(10, 16)[name]
+    assert k == 1 and np.isfinite(float(step().detach()))

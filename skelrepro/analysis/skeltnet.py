@@ -19,7 +19,7 @@ from skelrepro.eval.compare import gap, side
 from skelrepro.experiments.claims import Method, compare
 from skelrepro.experiments.context import Context
 from skelrepro.experiments.evaldata import run_actions, split_curve
-from skelrepro.experiments.plan import CRNN_CURVE_RUN, SHORT, skeltnet_runs
+from skelrepro.experiments.plan import CURVE_RUNS, SHORT, skeltnet_runs
 from skelrepro.experiments.rows import (horizon_table, iterations_note, method_rows,
                                         skeltnet_budget_note)
 from skelrepro.experiments.rows import table2 as rows_table2
@@ -151,7 +151,7 @@ def loss_terms(ctx: Context) -> pd.DataFrame:
 
 def crnn_curve(ctx: Context) -> pd.DataFrame:
     """The C-RNN's split curve (evaldata.split_curve), MoF10: its reduced budget's check."""
-    return split_curve(ctx.results, CRNN_CURVE_RUN, "C-RNN (walking)", SHORT, "MoF10")
+    return split_curve(ctx.results, CURVE_RUNS["crnn"], "C-RNN (walking)", SHORT, "MoF10")
 
 
 def claim(evals: dict[str, dict], dataset: str = "h36m", n_boot: int = 2000) -> pd.DataFrame:

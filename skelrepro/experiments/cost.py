@@ -44,6 +44,12 @@ class Speeds:
             ms *= family.parameter_count(run.variant, run.dataset) / family.parameter_count(variant, dataset)
         return ms
 
+    def assuming(self, families, ms: float = 0.0) -> "Speeds":
+        """These speeds, with ``ms`` for each of ``families`` not measured: for a fill with no
+        deadline, where no estimate decides anything."""
+        return Speeds(self.machine, self.measured,
+                      {**{f: {"10": ms} for f in families if f not in self.ms}, **self.ms})
+
     def label(self) -> str:
         m = self.machine
         return f"{m['cpu']}{' (AMX)' if m.get('amx') else ''}, {self.measured}"

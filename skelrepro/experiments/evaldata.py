@@ -6,7 +6,6 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -26,9 +25,6 @@ from skelrepro.reporting.names import NEAREST, ZERO_VELOCITY
 from skelrepro.reporting.tables import attach_paper, summary_rows, with_aggregates
 from skelrepro.training.runs import POOLED, RunConfig
 from skelrepro.training.snapshots import load_snapshot, predictor
-
-if TYPE_CHECKING:  # the run context reads this module
-    from skelrepro.experiments.context import Context
 
 
 def available(root: str | Path) -> dict[str, list[str]]:
@@ -173,7 +169,7 @@ def evaluate_runs(runs: list[RunConfig], root: str | Path, avail: dict[str, list
     return out
 
 
-def nearest_grid(ctx: Context, dataset: str, actions: list[str], t_out: int,
+def nearest_grid(ctx, dataset: str, actions: list[str], t_out: int,
                  grid: tuple[tuple[int, ...], tuple[int, ...]] | None = None) -> pd.DataFrame:
     """The nearest neighbour's validation grid at ``t_out``: the horizon's last metric for
     every (k, match) of ``grid`` = (ks, matches) (None: the profile's, else GRID_K x
@@ -196,7 +192,7 @@ def nearest_grid(ctx: Context, dataset: str, actions: list[str], t_out: int,
 
 
 
-def nearest_table(ctx: Context, avail: dict[str, list[str]], protocols: tuple[str, ...],
+def nearest_table(ctx, avail: dict[str, list[str]], protocols: tuple[str, ...],
                   t_outs: tuple[int, ...] = (SHORT, LONG)) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The nearest-neighbour baseline (models/nearest.py) on ``avail``'s actions, its (k, match)
     chosen per dataset and horizon on the validation files (nearest_grid: the table's MoF
@@ -225,7 +221,7 @@ def nearest_table(ctx: Context, avail: dict[str, list[str]], protocols: tuple[st
 
 
 
-def skeltnet_evaluations(ctx: Context, protocol: str, t_out: int = SHORT) -> dict[tuple, object]:
+def skeltnet_evaluations(ctx, protocol: str, t_out: int = SHORT) -> dict[tuple, object]:
     """(dataset, action) -> evaluation of Skel-TNet alone (for the baselines' comparisons)."""
     out = {}
     for (label, dataset, action, t), run in skeltnet_runs(ctx.avail, ctx.profile).items():

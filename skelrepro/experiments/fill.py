@@ -19,7 +19,7 @@ from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 
 from skelrepro.experiments.cost import Speeds, done_iterations, load_speeds
-from skelrepro.experiments.plan import TABLES
+from skelrepro.experiments.plan import tables as all_tables
 from skelrepro.experiments.records import Contents, contents_for, make_record, store_for
 from skelrepro.models.registry import get_family
 from skelrepro.store.record import StoreError
@@ -182,7 +182,7 @@ def deadline_at(when: float):
         signal.signal(signal.SIGALRM, old)
 
 
-def fill(ctx, hours: float | None, tables: tuple[str, ...] = TABLES, executor=None,
+def fill(ctx, hours: float | None, tables: tuple[str, ...] | None = None, executor=None,
          progress: bool = False, log=print) -> FillReport:
     """Train and evaluate the missing records of ``tables`` for at most ``hours`` (None:
     until every one is made)."""
@@ -190,7 +190,10 @@ def fill(ctx, hours: float | None, tables: tuple[str, ...] = TABLES, executor=No
     end = start + hours * 3600 if hours is not None else float("inf")
     executor = executor or LocalPool(ctx.jobs)
     store, speeds, did = store_for(ctx), load_speeds(), ctx.data_id
+    tables = all_tables() if tables is None else tables
     contents = contents_for(ctx, tables)
+    if hours is None:  # nothing waits on an estimate: a family with no measured speed trains too
+        speeds = speeds.assuming({c.run.family for c in contents.values()})
     report = FillReport()
     queue = batches(units(ctx, contents, store.trained_to()), lambda u: tier(u.record[-1]), executor.workers())
     log(f"{ctx.profile.name}: {len(contents)} records planned, {len(store.keys())} held; "

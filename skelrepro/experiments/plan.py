@@ -13,7 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-from skelrepro.experiments.profiles import Profile
+from skelrepro.experiments.profiles import Curve, Profile
+from skelrepro.models.registry import FAMILIES, get_family
 from skelrepro.training.runs import POOLED, RunConfig, TrainConfig, Upstream
 
 LONG, SHORT = 25, 10
@@ -80,16 +81,16 @@ COMBINED, COMBINED_PER_ACTION = ("second-round changes together",
                                  f"second-round changes together, {COMBINED_PER_ACTION_STATS}")
 
 
-# The runs whose validation curves check each family's reduced budget (Profile.curves), with
-# the first training file of each action held out: the C-RNN with the converging loss and
-# RRNN, short-term on walking (the first H3.6M action of the paper's tables); CSS as it is
-# reported, one model on every H3.6M action
-CRNN_CURVE_RUN = RunConfig("h36m", "walking", SHORT, family="crnn", variant="crnn", holdout=True)
-CURVE_RUNS = {
-    "crnn": CRNN_CURVE_RUN,
-    "rrnn": RunConfig("h36m", "walking", SHORT, family="rrnn", variant="rrnn", holdout=True),
-    "css": RunConfig("h36m", POOLED, LONG, family="css", variant="css", stats="pooled", holdout=True),
-}
+def curve_run(family: str) -> RunConfig:
+    """The run whose validation curve checks a family's reduced budget (its model file's
+    ``Family.curve``; Profile.curves), with the first training file of each action held out."""
+    f = get_family(family)
+    c = f.curve
+    return RunConfig(c.dataset, c.action, c.t_out, family=family, variant=next(iter(f.variants)),
+                     stats=c.stats, holdout=True)
+
+
+CURVE_RUNS = {name: curve_run(name) for name, f in FAMILIES.items() if f.curve}  # the built-in ones
 
 # Notebook 08: the trained baselines, as their papers ran them. RRNN "Residual (SA)": one
 # model per action and horizon, in SkelNet's H3.6M regime. CSS: one model on every action
@@ -351,9 +352,9 @@ def _cmu_gap_job(avail, profile, cmu_per_action) -> list[Job]:
 
 def _curve_job(family: str):
     def plan(avail, profile, cmu_per_action) -> list[Job]:
-        run = CURVE_RUNS[family]
+        run = curve_run(family)
         if run.action == POOLED and avail.get(run.dataset) or run.action in avail.get(run.dataset, []):
-            curve = profile.curves[family]
+            curve = profile.curves.get(family) or Curve(profile.budget(family))
             return [Job(f"{family}_curve", (run,), curve.iterations, curve.snapshots)]
         return []
     return plan
@@ -378,7 +379,8 @@ class JobSpec:
     plan: Callable[[dict, Profile, tuple], list[Job]]  # (avail, profile, cmu_per_action) -> jobs
 
 
-JOBS = {
+# Every job of the notebooks but the families' learning curves (job_specs adds those)
+NOTEBOOK_JOBS = {
     "skelnet": JobSpec("02", _skelnet_job),
     "table3": JobSpec("05", lambda avail, profile, _: _study(
         "table3", ablation_runs(avail, profile.study_seeds), profile)),
@@ -387,17 +389,36 @@ JOBS = {
         "table4", robustness_runs(avail, profile.study_seeds, ("std",)), profile)),
     "table4_variance": JobSpec("03", _table4_variance_job),
     "cmu_gap": JobSpec("07", _cmu_gap_job),
-    "crnn_curve": JobSpec("04", _curve_job("crnn")),
     "skeltnet": JobSpec("04", lambda avail, profile, _: _by_family(
         "skeltnet", skeltnet_runs(avail, profile).values(), profile, ("skelnet", "crnn", "merging"))),
-    "rrnn_curve": JobSpec("08", _curve_job("rrnn")),
-    "css_curve": JobSpec("08", _curve_job("css")),
     "baselines": JobSpec("08", lambda avail, profile, _: _by_family(
         "baselines", baseline_runs(avail, profile).values(), profile, ("rrnn", "css"))),
     "table4_baselines": JobSpec("09", lambda avail, profile, _: _by_family(
         "table4_baselines", baseline_noise_runs(avail, profile).values(), profile, ("rrnn", "css"))),
 }
-TABLES = tuple(JOBS)  # every job name, in the order the notebooks use them
+
+
+def job_specs() -> dict[str, JobSpec]:
+    """Every job by name, in the order the notebooks use them: the notebooks' own, and each
+    registered family's learning curve (``Family.curve``) before the first job of the
+    notebook that reads it (a new family's, with no such job, last)."""
+    curves = {f"{name}_curve": JobSpec(f.curve.notebook, _curve_job(name))
+              for name, f in FAMILIES.items() if f.curve}
+    out = {}
+    for name, spec in NOTEBOOK_JOBS.items():
+        for curve in [c for c, s in curves.items() if s.notebook == spec.notebook]:
+            out[curve] = curves.pop(curve)
+        out[name] = spec
+    return {**out, **curves}
+
+
+def tables() -> tuple[str, ...]:
+    """Every job name, in the order the notebooks use them (with the families registered now)."""
+    return tuple(job_specs())
+
+
+JOBS = job_specs()  # the built-in families' (tables() sees a family registered later)
+TABLES = tuple(JOBS)
 
 
 def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
@@ -410,7 +431,8 @@ def jobs(tables: tuple[str, ...], avail: dict[str, list[str]], profile: Profile,
     past the study budget (the profile's ``budget_check``)."""
     if min(profile.study_iterations, profile.second_reading_iterations, profile.gap_iterations) <= 0:
         raise ValueError(f"profile {profile.name!r}: every study budget must be positive")
-    unknown = [t for t in tables if t not in JOBS]
+    specs = job_specs()
+    unknown = [t for t in tables if t not in specs]
     if unknown:
-        raise ValueError(f"unknown table {unknown[0]!r}; known: {', '.join(TABLES)}")
-    return [job for table in tables for job in JOBS[table].plan(avail, profile, cmu_per_action)]
+        raise ValueError(f"unknown table {unknown[0]!r}; known: {', '.join(specs)}")
+    return [job for table in tables for job in specs[table].plan(avail, profile, cmu_per_action)]

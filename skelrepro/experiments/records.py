@@ -32,7 +32,7 @@ from skelrepro.eval.evaluation import evaluate
 from skelrepro.eval.metrics import euler_part_errors
 from skelrepro.eval.protocol import TRAINING, VALIDATION
 from skelrepro.experiments.evaldata import run_eval_data
-from skelrepro.experiments.plan import LONG, SHORT, TABLES, jobs
+from skelrepro.experiments.plan import LONG, SHORT, jobs, tables
 from skelrepro.models.registry import get_family
 from skelrepro.reporting.provenance import commit
 from skelrepro.store.record import Record, Store
@@ -106,7 +106,7 @@ def plan_contents(ctx) -> dict[RunConfig, Contents]:
     reads: dict[RunConfig, dict[int, set]] = {}
     budgets: dict[RunConfig, set] = {}
     readers: dict[RunConfig, list] = {}
-    for job in jobs(TABLES, ctx.avail, ctx.profile, ctx.own):
+    for job in jobs(tables(), ctx.avail, ctx.profile, ctx.own):
         for run in job.runs:
             baseline = run.family in ("rrnn", "css")
             tests = tuple((ctx.profile.baseline_protocols if baseline else ()) or ctx.profile.protocols)

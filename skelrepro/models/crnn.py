@@ -26,7 +26,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from skelrepro.models.family import LRELU_SLOPE, Family, Forecaster, ModelConfig, dims
+from skelrepro.models.family import LRELU_SLOPE, CurveRun, Family, Forecaster, ModelConfig, dims
 from skelrepro.models.gru_rollout import GRURollout, Layer, glorot, tf_gru_cell
 
 ITERATIONS = 15_000  # the official driver's budget (per action)
@@ -180,4 +180,5 @@ def parameter_count(config: CRNNConfig, dim: int) -> int:
 
 
 FAMILY = Family("crnn", "C-RNN", VARIANTS, official_iterations=ITERATIONS,
+                curve=CurveRun("04", "h36m", "walking", 10),  # short-term, the paper's first action
                 build=lambda b: CRNN(b.config, dims(b.dataset), b.generator))

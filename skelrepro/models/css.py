@@ -31,7 +31,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from skelrepro.data.specs import get_spec
-from skelrepro.models.family import Family, Forecaster, ModelConfig, dims
+from skelrepro.models.family import CurveRun, Family, Forecaster, ModelConfig, dims
 
 ITERATIONS = 20_000  # the official default (its released checkpoint is 24,000, chosen on the test set)
 PADDING = {"h36m": "same", "cmu": "valid"}  # the official H3.6M and CMU encoders differ only so
@@ -295,4 +295,5 @@ def part_counts(model: CSS) -> dict[str, int]:
 FAMILY = Family("css", "CSS", VARIANTS,
                 build=lambda b: CSS(b.config, dims(b.dataset), get_spec(b.dataset).actions,
                                     PADDING[b.dataset], b.generator),
-                official_iterations=ITERATIONS, code_version=3)
+                official_iterations=ITERATIONS, code_version=3,
+                curve=CurveRun("08", "h36m", "all", 25, stats="pooled"))  # as it is reported

@@ -46,6 +46,20 @@ class ModelConfig:
 
 
 @dataclass(frozen=True)
+class CurveRun:
+    """Where a family's learning curve is read: its ``<name>_curve`` job trains one run of
+    its first variant, with the first training file of each action held out, and reads its
+    training and held-out errors at the profile's snapshots (what its reduced budget is
+    checked against)."""
+
+    notebook: str  # the notebook that reads it
+    dataset: str
+    action: str  # an action, or "all" (one model on every action)
+    t_out: int
+    stats: str = "per_action"
+
+
+@dataclass(frozen=True)
 class Build:
     """What a family's builder reads: one keyword context for every family."""
 
@@ -115,6 +129,7 @@ class Family:
     variants: Mapping[str, Any]  # variant name -> model configuration
     build: Callable[[Build], nn.Module]  # the untrained model
     official_iterations: int  # the budget of the family's official code
+    curve: CurveRun | None = None  # its learning-curve job, if it has one
     stacks: bool = False  # its model trains K runs of one shape as one stack
     # its optimisation is the run's (RunConfig.train: lr, clip, l2, as SkelNet's official
     # flags); the other families own theirs, in their model config

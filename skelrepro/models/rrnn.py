@@ -22,7 +22,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from skelrepro.models.family import Family, Forecaster, ModelConfig, dims
+from skelrepro.models.family import CurveRun, Family, Forecaster, ModelConfig, dims
 from skelrepro.models.gru_rollout import GRURollout, Layer, glorot, tf_gru_cell
 
 ITERATIONS = 100_000  # the official driver's default
@@ -114,4 +114,5 @@ def parameter_count(config: RRNNConfig, dim: int) -> int:
 
 
 FAMILY = Family("rrnn", "RRNN", VARIANTS, official_iterations=ITERATIONS,
+                curve=CurveRun("08", "h36m", "walking", 10),
                 build=lambda b: RRNN(b.config, dims(b.dataset), b.generator))
