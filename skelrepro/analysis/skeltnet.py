@@ -44,6 +44,11 @@ def budget(ctx: Context, run: RunConfig) -> int:
     return ctx.profile.budget(run.family)
 
 
+def budget_note(ctx: Context) -> str:
+    """How notebook 04's rows were trained, in one note."""
+    return skeltnet_budget_note(ctx.profile)
+
+
 def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
     """(label, dataset, action, t_out) -> evaluation of every component on ``protocol``,
     the average "w/o M" and zero-velocity included, each once (a pooled CMU model is scored
@@ -67,7 +72,7 @@ def evaluations(ctx: Context, protocol: str) -> dict[tuple, object]:
 def _rows(ctx: Context, labels: tuple[str, ...], evals: dict, protocol: str, t_out: int,
           metrics: tuple[str, ...], actions: tuple[str, ...] | None = None) -> list[dict]:
     """Table rows of ``labels`` (ZV for zero-velocity) at ``t_out``, on ``actions`` or all."""
-    note = skeltnet_budget_note(ctx.profile)
+    note = budget_note(ctx)
     return method_rows(evals, protocol, labels, t_out, metrics, OURS,
                        lambda label: "" if label == ZV else note, actions)
 
@@ -203,7 +208,7 @@ def _side_budget(ctx: Context, label: str) -> str:
         return f"C-RNN {iterations_note(p, 'crnn')}"
     if label == AVERAGE:
         return "nothing trained: the spatial SkelNet and the C-RNN averaged"
-    return skeltnet_budget_note(ctx.profile)
+    return budget_note(ctx)
 
 
 def ledger_rows(ctx: Context, evals: dict[str, dict]) -> list[dict]:
