@@ -1,16 +1,25 @@
-"""Every exercise's solution (notebooks/solutions/) runs, and gives what its exercise says
-it should: on the synthetic data, and on the committed results where it reads them."""
+"""Every exercise's solution (notebooks/solutions/) runs and gives what its exercise says it
+should. Each check compares the solution with the same value found another way: the
+library's own evaluation, a count from the model, a published number or a hand computation
+on the committed tables. ``test_a_broken_solution_fails_its_check`` breaks each solution
+on purpose and sees its check fail, so no check holds by construction."""
 from __future__ import annotations
 
 import importlib.util
+import json
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
+from skelrepro.eval.evaluation import evaluate
 from skelrepro.experiments.context import context
+from skelrepro.experiments.evaldata import eval_data
 from skelrepro.experiments.plan import NOISE_LEVELS
+from skelrepro.models.crnn import VARIANTS as CRNN
+from skelrepro.models.zero_velocity import zero_velocity
 
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "results"
@@ -30,7 +39,6 @@ def ctx(synthetic_root):
 
 
 def test_every_notebook_has_its_solutions_and_at_least_two_exercises():
-    import json
     for nb in sorted((REPO / "notebooks").glob("[0-9][0-9]_*.ipynb")):
         module = solutions(f"ex{nb.stem}")
         text = "".join("".join(c["source"]) for c in json.loads(nb.read_text())["cells"])
@@ -39,89 +47,197 @@ def test_every_notebook_has_its_solutions_and_at_least_two_exercises():
         assert len(named) >= 2, (nb.name, named)
 
 
-def test_01_the_paper_number_is_one_draw_of_32(ctx):
-    from skelrepro.eval.evaluation import evaluate
-    from skelrepro.experiments.evaldata import eval_data
-    from skelrepro.models.zero_velocity import zero_velocity
-    m = solutions("ex01_data")
+# ---------------------------------------------------------------- the checks, one per notebook
+def check_01(m, ctx):
     spread = m.eight_window_spread(ctx, "h36m", "walking")
-    srnn8 = evaluate(eval_data("h36m", ctx.root, "walking"), "walking", "srnn8", 25, zero_velocity)
-    assert len(spread) == 32
-    assert spread["MoF25"].iloc[0] == pytest.approx(srnn8.summary()["MoF25"])  # set 0 = srnn8
-    assert spread["MoF25"].std() > 0
-    assert spread.loc[spread["MoF25"].idxmin(), "rank"] == 1 and spread["rank"].max() <= 32
+    data = eval_data("h36m", ctx.root, "walking")
+    srnn8 = evaluate(data, "walking", "srnn8", 25, zero_velocity).summary()["MoF25"]
+    win256 = evaluate(data, "walking", "win256", 25, zero_velocity)
+    assert len(spread) == len(win256.windows) // 8
+    assert spread["MoF25"].iloc[0] == pytest.approx(srnn8)  # set 0 is srnn8 itself
+    # the sets partition the windows: their mean is the 256-window number
+    assert spread["MoF25"].mean() == pytest.approx(win256.summary()["MoF25"])
+    order = np.argsort(np.argsort(spread["MoF25"].to_numpy(), kind="stable"), kind="stable") + 1
+    assert (spread["rank"].to_numpy() <= order).all() and spread["rank"].min() == 1
     moved = m.kept_dims_matter(ctx, "h36m", "walking")
-    assert moved["scored joint turned"] != moved["error"]
+    assert moved["error"] == pytest.approx(evaluate(data, "walking", "srnn8", 25, zero_velocity).errors[0, 9])
+    assert moved["scored joint turned"] > moved["error"]
     assert np.isnan(moved["unscored joint turned"]) or moved["unscored joint turned"] == moved["error"]
 
 
-def test_02_the_residual_starts_as_zero_velocity_and_the_formula_counts():
-    m = solutions("ex02_skelnet")
+def check_02(m, ctx):
     far = m.residual_at_init()
-    assert far["skelnet"] < far["no_residual"]
+    assert far["skelnet"] < 0.5 * far["no_residual"]  # "+ x": the untrained net starts at the pose
     formula, counted = m.paper_width_parameters()
-    assert formula == counted
+    assert formula == counted == 103_990  # the model's count (tests/test_skelnet.py)
 
 
-def test_03_the_variance_reading_is_noisier_and_the_test_noise_fixed(ctx):
-    m = solutions("ex03_robustness")
-    t = m.two_readings(ctx, "h36m", "walking").pivot(index="level", columns="reading", values="MoF25")
-    assert list(t.index) == list(NOISE_LEVELS) and (t["variance"] > t["std"]).all()
+def check_03(m, ctx):
+    t = m.two_readings(ctx, "h36m", "walking")
+    assert list(t[t.reading == "std"]["std"]) == list(NOISE_LEVELS)
+    assert np.allclose(t[t.reading == "variance"]["std"], np.sqrt(NOISE_LEVELS))  # sigma = sqrt(value)
+    data = eval_data("h36m", ctx.root, "walking")
+    row = t[(t.reading == "variance") & (t.level == NOISE_LEVELS[-1])].iloc[0]
+    assert row["MoF25"] == pytest.approx(evaluate(data, "walking", "srnn8", 25, zero_velocity,
+                                                  np.sqrt(NOISE_LEVELS[-1])).summary()["MoF25"])
+    wide = t.pivot(index="level", columns="reading", values="MoF25")
+    assert (wide["variance"] > wide["std"]).all()  # sqrt(v) > v below 1: more noise
     assert m.the_test_noise_is_fixed()
+    assert not m.the_test_noise_is_fixed(std=0.0)  # zero noise is also what a fresh draw gives
 
 
-def test_04_the_formulas_count_and_averaging_is_a_merge():
-    m = solutions("ex04_skeltnet")
+def check_04(m, ctx):
     formula, counted, layers = m.crnn_parameters()
-    assert formula == counted == sum(layers.values())
+    c, d = CRNN["crnn"], 54
+    by_hand = 3 * (d + c.hidden) * c.hidden + 3 * c.hidden  # the GRU's three gates' weights and biases
+    assert layers["GRU gates"] + layers["GRU candidate"] == by_hand
+    assert formula == counted == 4_916_790  # tests/test_crnn.py (H3.6M, 54 dims)
     assert max(layers, key=layers.get) == "GRU gates"
     assert m.merge_by_averaging() < 1e-6
 
 
-def test_05_eight_windows_are_a_wide_interval(ctx):
-    m = solutions("ex05_ablations")
-    widths = m.interval_width(ctx, "h36m").set_index("protocol")["width"]
-    assert widths["win256"] < widths["srnn8"]
-    ahead = m.rows_ahead_of_zero_velocity(pd.read_csv(RESULTS / "tables" / "table3.csv"))
-    assert set(ahead["dataset"]) == {"h36m", "cmu"} and ahead["ahead"].notna().all()
+def check_05(m, ctx):
+    widths = m.interval_width(ctx, "h36m")
+    by = widths.set_index("protocol")
+    assert by.loc["win256", "width"] < by.loc["srnn8", "width"]
+    # the gap is the difference of the two predictors' averages over the actions
+    data = {a: eval_data("h36m", ctx.root, a) for a in ctx.avail["h36m"]}
+    zv = np.mean([evaluate(d, a, "win256", 25, zero_velocity).summary()["MoF25"] for a, d in data.items()])
+    cv = np.mean([evaluate(d, a, "win256", 25, m.constant_velocity).summary()["MoF25"] for a, d in data.items()])
+    assert by.loc["win256", "difference"] == pytest.approx(cv - zv)
+    table3 = pd.read_csv(RESULTS / "tables" / "table3.csv")
+    ahead = m.rows_ahead_of_zero_velocity(table3)
+    avg = table3[(table3.action == "average") & (table3.protocol == "srnn8")]
+    row = ahead.iloc[0]
+    zero = avg[(avg.dataset == row.dataset) & avg.method.str.startswith("zero-velocity")]["value"].item()
+    mine = avg[(avg.dataset == row.dataset) & (avg.method == row.method)]["value"].item()
+    assert row["ahead"] == pytest.approx(zero - mine)
+    assert set(ahead["dataset"]) == {"h36m", "cmu"} and len(ahead) == len(avg) - 2
 
 
-def test_06_the_cells_give_the_verdicts():
+@pytest.fixture(scope="module")
+def committed_cells(tmp_path_factory):
+    """The committed tables that carry both paper columns (the others, from older
+    commits, wait for the regeneration), as notebook 06 reads them."""
+    out = tmp_path_factory.mktemp("committed")
+    (out / "tables").mkdir()
+    for f in sorted((RESULTS / "tables").glob("*.csv")):
+        if "paper_published" in pd.read_csv(f, nrows=0).columns:
+            shutil.copy(f, out / "tables" / f.name)
+    return solutions("ex06_summary").cells_of(out)
+
+
+def check_06(m, cells):
     from skelrepro.analysis import summary
-    older = [f.stem for f in sorted((RESULTS / "tables").glob("*.csv"))
-             if "paper" in (cols := pd.read_csv(f, nrows=0).columns) and "paper_published" not in cols]
-    if older:  # a regeneration in pieces: the summary reads every table, and runs last
-        pytest.skip(f"committed tables predate the two paper columns: {', '.join(older)}")
-    m = solutions("ex06_summary")
-    cells = m.cells_of(RESULTS)
     ours = m.mean_abs_delta(cells)
+    assert len(ours.dropna())
     v = summary.verdicts(cells)
     for (table, dataset), value in ours.dropna().items():
         sel = v[(v["table"] == table) & (v["dataset"] == dataset)]
         assert value == pytest.approx((sel["mean_abs_delta"] * sel["compared"]).sum() / sel["compared"].sum())
     far = m.furthest_cell(cells)
-    assert abs(far["delta"]) == cells["delta"].abs().max()
+    by_hand = max((abs(d), i) for i, d in cells["delta"].dropna().items())
+    assert abs(far["delta"]) == by_hand[0] and far.name == by_hand[1]
 
 
-def test_07_the_gap_and_the_96_columns():
-    m = solutions("ex07_cmu_gap")
-    gap = m.generalization_gap(pd.read_csv(RESULTS / "tables" / "cmu_gap_curves.csv"))
+def check_07(m, ctx):
+    curves = pd.read_csv(RESULTS / "tables" / "cmu_gap_curves.csv")
+    gap = m.generalization_gap(curves)
     assert len(gap) >= 2 and gap.notna().all().all()
-    assert (gap["growth"] == gap["last snapshot"] - gap["first snapshot"]).all()
+    label = gap.index[0]
+    mine = curves[(curves.label == label) & (curves.action == "average")]
+    last = mine[mine.iteration == mine.iteration.max()].set_index("split")["value"]
+    assert gap.loc[label, "last snapshot"] == pytest.approx(last["val"] - last["train"])
+    assert (gap["last snapshot"].diff().dropna() >= 0).all()  # sorted as it says
     cut = m.first_96_columns(RESULTS / "predictions" / "table1a")
     assert len(cut) and (cut["first 96"] <= cut["every column"] + 1e-12).all()
+    table = pd.read_csv(RESULTS / "tables" / "table1a.csv")
+    row = cut[cut.file == "cmu_walking_seed0.npz"].iloc[0]
+    printed = table[(table.dataset == "cmu") & (table.action == "walking") & (table.protocol == "srnn8")
+                    & (table.metric == "MoF25") & (table.method == "SkelNet (ours)")
+                    & (table.seed.astype(str) == "0")]["value"]  # the file is seed 0's
+    assert row["every column"] == pytest.approx(printed.iloc[0], abs=1e-5)
 
 
-def test_08_picking_on_test_looks_better(ctx):
-    m = solutions("ex08_baselines")
+def check_08(m, ctx):
     picked = m.choose_on_test(ctx, "h36m")
+    from skelrepro.models.nearest import choose
+    assert picked["validation choice"] == choose(m.grid_table(ctx, "h36m")).label()
     assert picked["its test MoF (optimistic)"] <= picked["its test MoF"]
-    assert m.short_from_long(np.random.default_rng(0).normal(size=(3, 50, 4))) == 0.0
+    observed = np.random.default_rng(0).normal(size=(3, 50, 4))
+    assert m.short_from_long(observed) == 0.0
 
 
-def test_09_noise_hurts_both_and_its_size_in_radians(ctx):
-    m = solutions("ex09_baselines_noise")
+def check_09(m, ctx):
     d = m.degradation(ctx, "h36m").pivot(index="noise", columns="method", values="MoF25")
     assert (d.diff().dropna() > 0).all().all()  # both get worse as the noise grows
+    clean = np.mean([evaluate(eval_data("h36m", ctx.root, a), a, "srnn8", 25, zero_velocity).summary()["MoF25"]
+                     for a in ctx.avail["h36m"]])
+    assert d.loc[0.0, "zero-velocity"] == pytest.approx(clean)
     measured, computed = m.noise_in_radians(ctx, "h36m", "walking")
     assert measured == pytest.approx(computed, rel=0.02)
+    data = eval_data("h36m", ctx.root, "walking")
+    assert computed == pytest.approx(0.1 * float(np.mean(np.asarray(data.std)[data.used])))
+
+
+CHECKS = {"ex01_data": check_01, "ex02_skelnet": check_02, "ex03_robustness": check_03,
+          "ex04_skeltnet": check_04, "ex05_ablations": check_05, "ex06_summary": check_06,
+          "ex07_cmu_gap": check_07, "ex08_baselines": check_08, "ex09_baselines_noise": check_09}
+
+
+@pytest.mark.parametrize("name", CHECKS)
+def test_a_solution_gives_what_its_exercise_says(name, request):
+    arg = request.getfixturevalue("committed_cells" if name == "ex06_summary" else "ctx")
+    CHECKS[name](solutions(name), arg)
+
+
+# ---------------------------------------------------------------- breaking each on purpose
+def _shift(column, by=0.05):
+    return lambda out: out.assign(**{column: out[column] + by})
+
+
+def _add(key, by=0.05):
+    return lambda out: {**out, key: out[key] + by}
+
+
+def _halved(key):
+    def halve(row: pd.Series) -> pd.Series:
+        row = row.copy()
+        row[key] = row[key] / 2
+        return row
+    return halve
+
+
+# (solution module, function, what the break does to its output)
+BREAKS = [
+    ("ex01_data", "eight_window_spread", _shift("MoF25")),
+    ("ex01_data", "kept_dims_matter", _add("error")),
+    ("ex02_skelnet", "residual_at_init", lambda o: {"skelnet": o["no_residual"], "no_residual": o["skelnet"]}),
+    ("ex02_skelnet", "paper_width_parameters", lambda o: (o[0] + 54, o[1])),  # the shared bias forgotten
+    ("ex03_robustness", "two_readings", lambda o: o.assign(  # sigma = the value squared
+        std=np.where(o.reading == "variance", o.level ** 2, o.level))),
+    ("ex03_robustness", "the_test_noise_is_fixed", lambda o: True),
+    ("ex04_skeltnet", "crnn_parameters", lambda o: (o[0], o[1], {**o[2], "GRU candidate": o[2]["GRU candidate"] - 1024})),
+    ("ex04_skeltnet", "merge_by_averaging", lambda o: o + 0.1),
+    ("ex05_ablations", "interval_width", _shift("difference")),
+    ("ex05_ablations", "rows_ahead_of_zero_velocity", lambda o: o.assign(ahead=-o["ahead"])),
+    ("ex06_summary", "mean_abs_delta", lambda o: o * 1.1),
+    ("ex06_summary", "furthest_cell", _halved("delta")),
+    ("ex07_cmu_gap", "generalization_gap", lambda o: o.assign(**{"last snapshot": o["first snapshot"]})),
+    ("ex07_cmu_gap", "first_96_columns", lambda o: o.assign(**{"every column": o["first 96"] - 0.01})),
+    ("ex08_baselines", "choose_on_test", lambda o: {**o, "validation choice": "k=99, match=1"}),
+    ("ex08_baselines", "short_from_long", lambda o: o + 1e-3),
+    ("ex09_baselines_noise", "degradation", lambda o: o.assign(MoF25=o["MoF25"][::-1].to_numpy())),
+    ("ex09_baselines_noise", "noise_in_radians", lambda o: (o[0], o[1] * 1.5)),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name,function,broken", BREAKS, ids=[f"{n}.{f}" for n, f, _ in BREAKS])
+def test_a_broken_solution_fails_its_check(name, function, broken, request):
+    m = solutions(name)
+    right = getattr(m, function)
+    setattr(m, function, lambda *a, **k: broken(right(*a, **k)))
+    arg = request.getfixturevalue("committed_cells" if name == "ex06_summary" else "ctx")
+    with pytest.raises(AssertionError):
+        CHECKS[name](m, arg)
