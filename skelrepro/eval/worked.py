@@ -1,4 +1,5 @@
-"""The Euler-angle error worked by hand for one frame, step by step, beside the library's.
+"""The Euler-angle error's steps, written plainly for notebook 01, which sums one frame's
+error joint by joint with them beside the library's number.
 
 Each joint's exp-map r (a rotation axis scaled by its angle) becomes a rotation matrix by
 Rodrigues' formula, the matrix becomes three Euler angles, and the frame's error is the
@@ -12,10 +13,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pandas as pd
 
 from skelrepro.data.specs import EulerSpec
-from skelrepro.eval.metrics import FLOAT32_EPS, euler_errors
+from skelrepro.eval.metrics import FLOAT32_EPS
 
 
 def rodrigues(r: np.ndarray, eps_mode: str = "add") -> np.ndarray:
@@ -38,37 +38,20 @@ def euler_angles(rot: np.ndarray) -> np.ndarray:
                      math.atan2(rot[0, 1] / c2, rot[0, 0] / c2)])
 
 
-def frame_by_hand(target: np.ndarray, pred: np.ndarray, spec: EulerSpec, frame: int,
-                  observed: np.ndarray | None = None) -> tuple[pd.DataFrame, float, float]:
-    """One window's ``frame``: a row per joint (its exp-maps, Euler angles, kept dims and
-    squared difference), the error summed by hand, and the library's number for it.
-    ``target``/``pred``: the window's raw frames (T, C); ``observed`` (S, C) where the
-    dataset's dims are chosen over the whole window (CMU)."""
-    start = spec.first_triplet
-    def to_euler(x):
-        out = np.array(x, dtype=np.float64)
-        for j in range(start, len(out) - 2, 3):
-            out[j:j + 3] = euler_angles(rodrigues(out[j:j + 3], spec.rodrigues_eps))
-        return out
-    gt = np.stack([to_euler(f) for f in target])
-    pr = to_euler(pred[frame])
-    gt[:, :6] = 0.0
-    if spec.zero_prediction_globals:
-        pr[:6] = 0.0
-    moving = gt
-    if spec.std_over_window:
-        ob = np.stack([to_euler(f) for f in observed])
-        ob[:, :6] = 0.0
-        moving = np.concatenate([ob, gt])
-    kept = moving.std(axis=0) > 1e-4
-    rows, total = [], 0.0
-    for j in range(0, target.shape[1], 3):
-        sq = float(((gt[frame, j:j + 3] - pr[j:j + 3]) ** 2 * kept[j:j + 3]).sum())
-        total += sq
-        rows.append({"joint": j // 3, "dims": f"{j}-{j + 2}", "kept": int(kept[j:j + 3].sum()),
-                     "exp-map (truth)": np.round(target[frame, j:j + 3], 3),
-                     "Euler (truth)": np.round(gt[frame, j:j + 3], 3),
-                     "Euler (prediction)": np.round(pr[j:j + 3], 3), "squared difference": sq})
-    library = euler_errors(pred[None], target[None], spec,
-                           observed=None if observed is None else observed[None])[0, frame]
-    return pd.DataFrame(rows), math.sqrt(total), float(library)
+def to_euler(frame: np.ndarray, spec: EulerSpec, prediction: bool = False) -> np.ndarray:
+    """One raw frame (C,) as Euler angles, joint by joint (each exp-map triplet through
+    Rodrigues' formula, then the SRNN angles). The global translation and rotation (dims
+    0-5) are zeroed: never scored (a prediction's only where the dataset's code does so)."""
+    out = np.array(frame, dtype=np.float64)
+    for j in range(spec.first_triplet, len(out) - 2, 3):
+        out[j:j + 3] = euler_angles(rodrigues(out[j:j + 3], spec.rodrigues_eps))
+    if not prediction or spec.zero_prediction_globals:
+        out[:6] = 0.0
+    return out
+
+
+def scored(truth: np.ndarray, observed: np.ndarray | None = None) -> np.ndarray:
+    """(C,) which Euler angles count: those the ground truth moves (std over its frames,
+    and over the observed ones where given, > 1e-4); zeroed globals never do."""
+    frames = truth if observed is None else np.concatenate([observed, truth])
+    return frames.std(axis=0) > 1e-4
