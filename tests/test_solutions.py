@@ -87,12 +87,14 @@ def check_03(m, ctx):
 
 
 def check_04(m, ctx):
-    formula, counted, layers = m.crnn_parameters()
-    c, d = CRNN["crnn"], 54
-    by_hand = 3 * (d + c.hidden) * c.hidden + 3 * c.hidden  # the GRU's three gates' weights and biases
-    assert layers["GRU gates"] + layers["GRU candidate"] == by_hand
-    assert formula == counted == 4_916_790  # tests/test_crnn.py (H3.6M, 54 dims)
-    assert max(layers, key=layers.get) == "GRU gates"
+    c, d, b = CRNN["crnn"], 54, 16
+    for hidden in (1024, 512):
+        got = m.frame_products(hidden)
+        gru = (d + hidden) * 3 * hidden  # by hand: the gates (2H) and the candidate (H) on [x; h]
+        decoder = hidden * c.projection + c.projection * c.fc + c.fc * d
+        assert got["multiply-adds"] == b * (gru + decoder), hidden
+        assert got["GRU share"] == pytest.approx(gru / (gru + decoder))
+    assert m.frame_products(512)["GRU share"] < m.frame_products(1024)["GRU share"]
     assert m.merge_by_averaging() < 1e-6
 
 
@@ -217,7 +219,7 @@ BREAKS = [
     ("ex03_robustness", "two_readings", lambda o: o.assign(  # sigma = the value squared
         std=np.where(o.reading == "variance", o.level ** 2, o.level))),
     ("ex03_robustness", "the_test_noise_is_fixed", lambda o: True),
-    ("ex04_skeltnet", "crnn_parameters", lambda o: (o[0], o[1], {**o[2], "GRU candidate": o[2]["GRU candidate"] - 1024})),
+    ("ex04_skeltnet", "frame_products", lambda o: {**o, "multiply-adds": o["multiply-adds"] // 16}),  # one window
     ("ex04_skeltnet", "merge_by_averaging", lambda o: o + 0.1),
     ("ex05_ablations", "interval_width", _shift("difference")),
     ("ex05_ablations", "rows_ahead_of_zero_velocity", lambda o: o.assign(ahead=-o["ahead"])),

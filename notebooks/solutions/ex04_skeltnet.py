@@ -1,25 +1,26 @@
 """Notebook 04: Skel-TNet, the C-RNN and the Merging network."""
 from __future__ import annotations
 
+import dataclasses
+
 import torch
 
-from skelrepro.models.crnn import CRNN, VARIANTS, parameter_count
+from skelrepro.models import anatomy
+from skelrepro.models.crnn import CRNN, VARIANTS
 from skelrepro.models.merging import VARIANTS as MERGING
 from skelrepro.models.merging import Merging
 
 
-def crnn_parameters(dim: int = 54) -> tuple[int, int, dict[str, int]]:
-    """Exercise 4.1: the C-RNN's parameters by formula, layer by layer: the GRU's gates
-    (D + H) 2H + 2H and candidate (D + H) H + H, the projection H P + P, the hidden layer
-    P F + F and the output F D + D; their total beside the built model's count."""
-    c = VARIANTS["crnn"]
-    H, P, F = c.hidden, c.projection, c.fc
-    layers = {"GRU gates": (dim + H) * 2 * H + 2 * H, "GRU candidate": (dim + H) * H + H,
-              "projection": H * P + P, "hidden layer": P * F + F, "output": F * dim + dim}
-    formula = sum(layers.values())
-    assert formula == parameter_count(c, dim)
-    model = CRNN(c, dim, torch.Generator().manual_seed(0))
-    return formula, sum(p.numel() for p in model.parameters()), layers
+def frame_products(hidden: int = 1024, batch: int = 16, dim: int = 54) -> dict[str, float]:
+    """Exercise 4.1: the multiply-adds of one predicted C-RNN frame, from the products a real
+    forward pass makes (each one input rows x its in x its out), and the GRU's share (the
+    gates' and the candidate's products: (D + H) 3H of the (D + H) 3H + H P + P F + F D)."""
+    model = CRNN(dataclasses.replace(VARIANTS["crnn"], hidden=hidden), dim,
+                 torch.Generator().manual_seed(0)).eval()
+    trace = anatomy.product_shapes(model, lambda: model.predict(torch.zeros(batch, 10, dim), 1))
+    macs = {row.weight: row.input[0] * row.input[1] * row.output[1] for row in trace.itertuples()}
+    total = sum(macs.values())
+    return {"multiply-adds": total, "GRU share": (macs["w_g"] + macs["w_c"]) / total}
 
 
 def merge_by_averaging(t_out: int = 10, dim: int = 54) -> float:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import pandas as pd
 import torch
+import torch.nn.functional as F
+from torch.overrides import TorchFunctionMode
 
 from skelrepro.data.parts import get_partition
 from skelrepro.models.crnn import CRNN
@@ -60,6 +62,32 @@ def skelnet_shapes(model: StackedSkelNet, observed: torch.Tensor) -> pd.DataFram
     calls.insert(0, {"layer": "observed", "input": tuple(observed.shape), "output": tuple(observed.shape)})
     calls.append({"layer": "prediction (+ x)", "input": tuple(pred.shape), "output": tuple(pred.shape)})
     return pd.DataFrame(calls)
+
+
+PRODUCTS = (torch.matmul, torch.Tensor.matmul, torch.Tensor.__matmul__, torch.mm, torch.addmm, torch.bmm,
+            torch.baddbmm, F.linear)
+
+
+def product_shapes(model: torch.nn.Module, step) -> pd.DataFrame:
+    """Every matrix product a call of ``step()`` makes, in order: the weight it multiplies
+    by (named as in the model's parameters), its input's shape and its output's, from a
+    real forward pass (no gradient)."""
+    names = {id(p): n for n, p in model.named_parameters()}
+    rows = []
+
+    class Recording(TorchFunctionMode):
+        def __torch_function__(self, func, types, args=(), kwargs=None):
+            out = func(*args, **(kwargs or {}))
+            if func in PRODUCTS:
+                tensors = [a for a in args if isinstance(a, torch.Tensor)]
+                params = [a for a in tensors if id(a) in names]  # the weight, and a bias beside it
+                weight = names[id(max(params, key=torch.Tensor.numel))] if params else ""
+                data = next(a for a in tensors if id(a) not in names)
+                rows.append({"weight": weight, "input": tuple(data.shape), "output": tuple(out.shape)})
+            return out
+    with torch.no_grad(), Recording():
+        step()
+    return pd.DataFrame(rows)
 
 
 def crnn_parameters(config, dim: int) -> pd.DataFrame:
