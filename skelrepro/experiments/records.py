@@ -44,10 +44,6 @@ from skelrepro.training.snapshots import load_snapshot, predictor
 # 0.0005 rad of 1 rad): what keeps the cpu profile's store within 25 MB. A table's average
 # over 8 windows and 10 frames or more moves by about 1e-4 at most; docs/store.md says so.
 ERROR_DTYPE = np.float16
-PART_VARIANTS = ("skelnet", "no_branches")  # the SkelNet variants whose part errors are read
-# besides SkelNet's headline, the plain variant of these families keeps its srnn8
-# predictions: Tables 1 and 2 export them, notebooks 04 and 08 animate them
-EXPORTED_FAMILIES = ("crnn", "merging", "rrnn", "css")
 MODEL, UPSTREAM_MEAN = "model", "upstream mean"  # the predictors a record evaluates
 
 
@@ -89,15 +85,20 @@ class Contents:
 
 
 def _horizons(run: RunConfig) -> tuple[int, ...]:
-    return (SHORT, LONG) if run.family == "css" else (run.t_out,)
+    """A model of a fixed horizon (CSS) gives every table horizon up to it."""
+    fixed = get_family(run.family).fixed_horizon
+    return tuple(h for h in (SHORT, LONG) if h <= fixed) if fixed else (run.t_out,)
 
 
 def _exports(run: RunConfig, first_seed: int) -> bool:
+    """Whether the run keeps its srnn8 predictions: its family's plain (first) variant, clean
+    (no noise, no held-out files, the standard rate, the official optimisation), first seed:
+    Tables 1 and 2 export them, notebooks 04 and 08 animate them."""
+    family = get_family(run.family)
     clean = (not run.noise_std and not run.holdout and run.train_rates == (STANDARD_RATE,)
              and not run.train.changes())
-    if run.family == "skelnet":
-        return clean and run.variant == "skelnet" and run.seed == first_seed
-    return clean and run.family in EXPORTED_FAMILIES and run.variant in EXPORTED_FAMILIES
+    return (family.exports and clean and run.variant == next(iter(family.variants))
+            and run.seed == first_seed)
 
 
 def plan_contents(ctx) -> dict[RunConfig, Contents]:
@@ -108,7 +109,7 @@ def plan_contents(ctx) -> dict[RunConfig, Contents]:
     readers: dict[RunConfig, list] = {}
     for job in jobs(tables(), ctx.avail, ctx.profile, ctx.own):
         for run in job.runs:
-            baseline = run.family in ("rrnn", "css")
+            baseline = get_family(run.family).baseline
             tests = tuple((ctx.profile.baseline_protocols if baseline else ()) or ctx.profile.protocols)
             splits = (TRAINING, VALIDATION) if run.holdout else ()
             at = reads.setdefault(run, {})
@@ -132,7 +133,7 @@ def plan_contents(ctx) -> dict[RunConfig, Contents]:
             run=run, readings=readings, budgets=tuple(sorted(budgets[run])),
             exported=ctx.profile.budget(run.family) if _exports(run, first) else None,
             tables=tuple(readers[run]), horizons=_horizons(run), actions=actions,
-            parts=run.family == "skelnet" and run.variant in PART_VARIANTS and run.t_out == LONG)
+            parts=run.variant in get_family(run.family).part_variants and run.t_out == LONG)
     return out
 
 
@@ -174,7 +175,7 @@ def _mean(a, b):
 def _predictors(run: RunConfig, data_id: str, iteration: int, device: str) -> dict:
     """name -> Predictor: the run's snapshot (and the mean of its two upstream models)."""
     out = {MODEL: predictor(load_snapshot(run, data_id, iteration, device), device)}
-    if run.family == "css":
+    if get_family(run.family).fixed_horizon:  # its shorter rows: the first frames of its rollout
         out[MODEL] = first_frames(out[MODEL], run.t_out)
     if len(run.upstream) == 2:
         a, b = (predictor(load_snapshot(u.run, data_id, u.iteration, device), device)

@@ -181,4 +181,5 @@ def parameter_count(config: CRNNConfig, dim: int) -> int:
 
 FAMILY = Family("crnn", "C-RNN", VARIANTS, official_iterations=ITERATIONS,
                 curve=CurveRun("04", "h36m", "walking", 10),  # short-term, the paper's first action
+                exports=True,
                 build=lambda b: CRNN(b.config, dims(b.dataset), b.generator))

@@ -130,6 +130,15 @@ class Family:
     build: Callable[[Build], nn.Module]  # the untrained model
     official_iterations: int  # the budget of the family's official code
     curve: CurveRun | None = None  # its learning-curve job, if it has one
+    # what its runs' records keep (experiments/records.py): the plain (first) variant's
+    # srnn8 predictions at the budget, for the exports and animations; the body-part errors
+    # of these variants' long-term runs (Figure 2); whether it is one of the published
+    # baselines, scored on the profile's baseline protocols; and, for a model that always
+    # predicts this many frames (CSS: 25), that its shorter rows read its first frames
+    exports: bool = False
+    part_variants: tuple[str, ...] = ()
+    baseline: bool = False
+    fixed_horizon: int | None = None
     stacks: bool = False  # its model trains K runs of one shape as one stack
     # its optimisation is the run's (RunConfig.train: lr, clip, l2, as SkelNet's official
     # flags); the other families own theirs, in their model config

@@ -127,5 +127,5 @@ def parameter_count(config: MergingConfig, t_out: int, dim: int) -> int:
     return len(config.inputs) + sum(a * b + b for a, b in zip(sizes[:-1], sizes[1:]))
 
 
-FAMILY = Family("merging", "Merging network", VARIANTS, official_iterations=ITERATIONS,
+FAMILY = Family("merging", "Merging network", VARIANTS, official_iterations=ITERATIONS, exports=True,
                 build=lambda b: Merging(b.config, b.t_out, dims(b.dataset), b.generator, b.upstream))

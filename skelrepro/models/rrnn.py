@@ -114,5 +114,5 @@ def parameter_count(config: RRNNConfig, dim: int) -> int:
 
 
 FAMILY = Family("rrnn", "RRNN", VARIANTS, official_iterations=ITERATIONS,
-                curve=CurveRun("08", "h36m", "walking", 10),
+                curve=CurveRun("08", "h36m", "walking", 10), exports=True, baseline=True,
                 build=lambda b: RRNN(b.config, dims(b.dataset), b.generator))
