@@ -368,5 +368,5 @@ def _build(b: Build) -> StackedSkelNet:
 
 # Its dropout masks come from the initial weights' stream (2), its input noise from stream 1
 FAMILY = Family("skelnet", "SkelNet", VARIANTS, build=_build, official_iterations=ITERATIONS,
-                exports=True, part_variants=("skelnet", "no_branches"), stacks=True, reads_train=True, streams={"sampler": 0, "noise": 1, "weights": 2, "dropout": 2},
-                dropout_stream=MaskStream)
+                exports=True, part_variants=("skelnet", "no_branches"), stacks=True, reads_train=True,
+                streams={"sampler": 0, "noise": 1, "weights": 2, "dropout": 2}, dropout_stream=MaskStream)
