@@ -318,15 +318,9 @@ class MaskStream:
 
 class ConstantRate:
     """SkelNet's schedule: the rate stays as configured (the loop steps a schedule for
-    every family)."""
+    every family). Like ClippedSGD it keeps no state, so a stack's checkpoints hold none."""
 
     def step(self) -> None:
-        pass
-
-    def state_dict(self) -> dict:
-        return {}
-
-    def load_state_dict(self, state: dict) -> None:
         pass
 
 
@@ -339,12 +333,6 @@ class ClippedSGD:
     lr: float
     clip: float
     l2: float
-
-    def state_dict(self) -> dict:
-        return {}  # plain SGD at a constant rate keeps no state
-
-    def load_state_dict(self, state: dict) -> None:
-        pass
 
     def step(self, model: StackedSkelNet) -> None:
         with torch.no_grad():
