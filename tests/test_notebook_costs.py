@@ -55,7 +55,7 @@ def test_the_stated_smoke_times_are_the_committed_measurement():
         m = re.search(r"\*Running it:\* about (\d+) s on the synthetic data", "".join(_cells(path)[0]["source"]))
         assert m, f"{path.name}: its first cell states no smoke time"
         assert int(m.group(1)) == round(times.loc[path.stem, "seconds"]), path.name
-    rows = re.findall(r"^\| \d\. [^|]+\| ([\d, ]+) \| ([\d s,]+) \|", guide, flags=re.M)
+    rows = re.findall(r"^\| \d\. [^|]+\| ([\d, ]+) \| (?:live|store) \| ([\d s,]+) \|", guide, flags=re.M)
     assert rows, "docs/teaching.md: no lecture table"
     for numbers, seconds in rows:
         for nb, s in zip(numbers.split(", "), seconds.split(", "), strict=True):
