@@ -20,6 +20,7 @@ from skelrepro.experiments.evaldata import eval_data
 from skelrepro.experiments.plan import NOISE_LEVELS
 from skelrepro.models.crnn import VARIANTS as CRNN
 from skelrepro.models.zero_velocity import zero_velocity
+from skelrepro.reporting.export import rescore
 
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "results"
@@ -82,8 +83,13 @@ def check_03(m, ctx):
                                                   np.sqrt(NOISE_LEVELS[-1])).summary()["MoF25"])
     wide = t.pivot(index="level", columns="reading", values="MoF25")
     assert (wide["variance"] > wide["std"]).all()  # sqrt(v) > v below 1: more noise
-    assert m.the_test_noise_is_fixed()
-    assert not m.the_test_noise_is_fixed(std=0.0)  # zero noise is also what a fresh draw gives
+    draws = m.noise_draws(ctx, "h36m", "walking", 0.3)
+    assert draws["identical"] is True
+    assert draws["official"] == pytest.approx(evaluate(data, "walking", "srnn8", 25, zero_velocity, 0.3).summary()["MoF25"])
+    fresh = np.asarray(draws["fresh"])
+    assert len(fresh) == 5 and len(set(fresh)) == 5 and draws["official"] not in fresh
+    clean = evaluate(data, "walking", "srnn8", 25, zero_velocity).summary()["MoF25"]
+    assert (fresh > clean).all()  # noise on the input, whichever draw, costs zero-velocity accuracy
 
 
 def check_04(m, ctx):
@@ -140,6 +146,8 @@ def check_06(m, cells):
     far = m.furthest_cell(cells)
     by_hand = max((abs(d), i) for i, d in cells["delta"].dropna().items())
     assert abs(far["delta"]) == by_hand[0] and far.name == by_hand[1]
+    compared = [r for r in cells.itertuples() if r.paper == r.paper]  # not NaN: a paper value to compare with
+    assert m.share_above(cells) == pytest.approx(sum(r.value > r.paper for r in compared) / len(compared))
 
 
 def check_07(m, ctx):
@@ -151,14 +159,18 @@ def check_07(m, ctx):
     last = mine[mine.iteration == mine.iteration.max()].set_index("split")["value"]
     assert gap.loc[label, "last snapshot"] == pytest.approx(last["val"] - last["train"])
     assert (gap["last snapshot"].diff().dropna() >= 0).all()  # sorted as it says
-    cut = m.first_96_columns(RESULTS / "predictions" / "table1a")
-    assert len(cut) and (cut["first 96"] <= cut["every column"] + 1e-12).all()
+    path = RESULTS / "predictions" / "table1a" / "cmu_walking_seed0.npz"
+    split = m.split_columns(path)
+    assert split["every column"] == pytest.approx(rescore(path)["MoF25"])
+    assert split["first 96"] == pytest.approx(rescore(path, columns=96)["MoF25"])
     table = pd.read_csv(RESULTS / "tables" / "table1a.csv")
-    row = cut[cut.file == "cmu_walking_seed0.npz"].iloc[0]
     printed = table[(table.dataset == "cmu") & (table.action == "walking") & (table.protocol == "srnn8")
                     & (table.metric == "MoF25") & (table.method == "SkelNet (ours)")
                     & (table.seed.astype(str) == "0")]["value"]  # the file is seed 0's
-    assert row["every column"] == pytest.approx(printed.iloc[0], abs=1e-5)
+    assert split["every column"] == pytest.approx(printed.iloc[0], abs=1e-5)
+    assert 0 < split["the rest"] and split["largest residual"] < 1e-9
+    # a mean of roots: below the sum of the parts' means, above either part's
+    assert max(split["first 96"], split["the rest"]) <= split["every column"] < split["first 96"] + split["the rest"]
 
 
 def check_08(m, ctx):
@@ -218,15 +230,16 @@ BREAKS = [
     ("ex02_skelnet", "paper_width_parameters", lambda o: (o[0] + 54, o[1])),  # the shared bias forgotten
     ("ex03_robustness", "two_readings", lambda o: o.assign(  # sigma = the value squared
         std=np.where(o.reading == "variance", o.level ** 2, o.level))),
-    ("ex03_robustness", "the_test_noise_is_fixed", lambda o: True),
+    ("ex03_robustness", "noise_draws", lambda o: {**o, "fresh": [o["official"]] * len(o["fresh"])}),
     ("ex04_skeltnet", "frame_products", lambda o: {**o, "multiply-adds": o["multiply-adds"] // 16}),  # one window
     ("ex04_skeltnet", "merge_by_averaging", lambda o: o + 0.1),
     ("ex05_ablations", "interval_width", _shift("difference")),
     ("ex05_ablations", "rows_ahead_of_zero_velocity", lambda o: o.assign(ahead=-o["ahead"])),
     ("ex06_summary", "mean_abs_delta", lambda o: o * 1.1),
     ("ex06_summary", "furthest_cell", _halved("delta")),
+    ("ex06_summary", "share_above", lambda o: 1 - o),
     ("ex07_cmu_gap", "generalization_gap", lambda o: o.assign(**{"last snapshot": o["first snapshot"]})),
-    ("ex07_cmu_gap", "first_96_columns", lambda o: o.assign(**{"every column": o["first 96"] - 0.01})),
+    ("ex07_cmu_gap", "split_columns", lambda o: {**o, "the rest": o["every column"] - o["first 96"]}),
     ("ex08_baselines", "choose_on_test", lambda o: {**o, "validation choice": "k=99, match=1"}),
     ("ex08_baselines", "short_from_long", lambda o: o + 1e-3),
     ("ex09_baselines_noise", "degradation", lambda o: o.assign(MoF25=o["MoF25"][::-1].to_numpy())),

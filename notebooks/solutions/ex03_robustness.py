@@ -23,9 +23,17 @@ def two_readings(ctx, dataset: str, action: str) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def the_test_noise_is_fixed(windows: int = 8, t_out: int = 25, dim: int = 54, std: float = 0.3) -> bool:
+def noise_draws(ctx, dataset: str, action: str, std: float = 0.3, fresh: int = 5) -> dict:
     """Exercise 3.2: the official test noise is drawn from a fixed seed, so every method is
-    scored on the same noisy windows: two draws are identical, and unlike a fresh draw."""
-    a, b = test_noise(windows, t_out, dim, std), test_noise(windows, t_out, dim, std)
-    fresh = np.random.RandomState(1).normal(0.0, std, a.shape)
-    return bool(np.array_equal(a, b) and not np.allclose(a, fresh))
+    scored on the same noisy windows (two draws are identical). Zero-velocity's MoF25 under
+    it, and under ``fresh`` new draws of the same std: their spread is what a new draw
+    alone would move a Table 4 number by."""
+    data = eval_data(dataset, ctx.root, action)
+    identical = np.array_equal(test_noise(8, 25, data.dim, std), test_noise(8, 25, data.dim, std))
+    official = evaluate(data, action, "srnn8", 25, zero_velocity, std).summary()["MoF25"]
+    values = []
+    for seed in range(fresh):
+        rng = np.random.default_rng(seed)
+        noisy = lambda observed, t: zero_velocity(observed + rng.normal(0.0, std, observed.shape), t)  # noqa: E731
+        values.append(evaluate(data, action, "srnn8", 25, noisy).summary()["MoF25"])
+    return {"identical": bool(identical), "official": float(official), "fresh": values}

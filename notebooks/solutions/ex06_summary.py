@@ -17,6 +17,13 @@ def furthest_cell(cells: pd.DataFrame) -> pd.Series:
     return cells.loc[cells["delta"].abs().idxmax()]
 
 
+def share_above(cells: pd.DataFrame) -> float:
+    """Exercise 6.2: the share of the compared cells where ours is above the paper's (more
+    error: delta > 0)."""
+    compared = cells["delta"].dropna()
+    return float((compared > 0).mean())
+
+
 def cells_of(out_dir) -> pd.DataFrame:
     """What the notebook computes: every measured number with a published counterpart."""
     found, _ = summary.load(out_dir)

@@ -3,9 +3,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
-from skelrepro.reporting.export import rescore
+from skelrepro.data.specs import get_spec
+from skelrepro.eval.metrics import euler_part_errors
+from skelrepro.reporting.export import OFFICIAL_CMU_COLUMNS
 
 
 def generalization_gap(curves: pd.DataFrame) -> pd.DataFrame:
@@ -22,12 +25,15 @@ def generalization_gap(curves: pd.DataFrame) -> pd.DataFrame:
     return gap.sort_values("last snapshot")
 
 
-def first_96_columns(folder: str | Path) -> pd.DataFrame:
-    """Exercise 7.2: every exported CMU prediction re-scored on all 117 columns and on the
-    first 96 only (what the official loader reads): fewer dims, never more error."""
-    rows = []
-    for path in sorted(Path(folder).glob("cmu_*.npz")):
-        every, cut = rescore(path), rescore(path, columns=96)
-        metric = next(k for k in every if k.startswith("MoF"))
-        rows.append({"file": path.name, "every column": every[metric], "first 96": cut[metric]})
-    return pd.DataFrame(rows)
+def split_columns(path: str | Path, columns: int = OFFICIAL_CMU_COLUMNS) -> dict[str, float]:
+    """Exercise 7.2: one exported CMU prediction's MoF on every column, on the first 96
+    (what the official loader reads) and on the rest alone. A frame's error is the root of
+    a sum of squares over the scored dims, so window by window e_all^2 = e_96^2 + e_rest^2
+    ("largest residual" is how far from it); the MoF, a mean of roots, does not split so."""
+    z = np.load(path)
+    spec = get_spec(str(z["dataset"])).euler
+    pred, target, observed = (z[k].astype(np.float64) for k in ("prediction", "ground_truth", "observed"))
+    dims = np.arange(pred.shape[-1])
+    every, first, rest = euler_part_errors(pred, target, spec, observed, [None, dims[:columns], dims[columns:]])
+    return {"every column": float(every.mean()), "first 96": float(first.mean()), "the rest": float(rest.mean()),
+            "largest residual": float(np.abs(every ** 2 - first ** 2 - rest ** 2).max())}
