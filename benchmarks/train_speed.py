@@ -57,7 +57,6 @@ from skelrepro.models.rrnn import RRNN
 from skelrepro.models.rrnn import VARIANTS as RRNN_VARIANTS
 from skelrepro.models.registry import FAMILIES, get_family
 from skelrepro.models.skelnet import VARIANTS, ClippedSGD, StackedSkelNet
-from skelrepro.training.runs import TrainConfig
 from skelrepro.training.scheduler import set_threads
 from skelrepro.training.snapshots import forecast
 
@@ -100,13 +99,13 @@ def engine_iteration(model, opt, window, t_out, **hand_written):
 
 
 def skelnet_cases(t: int, b: int) -> dict:
-    tc = TrainConfig()
     naive = NaiveSkelNet()
     opt = torch.optim.SGD(naive.parameters(), lr=0.01)
     stacked = {k: StackedSkelNet(VARIANTS["skelnet"], "h36m", k,
                                  [torch.Generator().manual_seed(i) for i in range(k)]) for k in (1, 15)}
     auto = StackedSkelNet(VARIANTS["skelnet"], "h36m", 15, [torch.Generator().manual_seed(i) for i in range(15)])
-    sgd = ClippedSGD(tc.lr, tc.clip, tc.l2)
+    official = VARIANTS["skelnet"]
+    sgd = ClippedSGD(official.lr, official.clip, official.l2)
     return {
         "naive": (1, lambda: naive_iteration(naive, opt, torch.randn(b, 54), torch.randn(b, t, 54))),
         "autograd": (15, lambda: auto.autograd_step(torch.randn(15, b, 50, 54), torch.randn(15, b, t, 54), sgd)),
@@ -169,7 +168,7 @@ def generic_cases(family: str):
     H3.6M windows, as the loop draws them for a run that trains alone."""
     def cases(t: int, b: int) -> dict:
         f = get_family(family)
-        model = f.model(next(iter(f.variants)), "h36m", t, train=TrainConfig()).train()
+        model = f.model(next(iter(f.variants)), "h36m", t).train()
         opt, _ = model.configure_optimizer()
         actions, gen = [get_spec("h36m").actions[0]] * b, torch.Generator().manual_seed(0)
         draw = lambda: (torch.randn(b, model.config.observed + t, dims("h36m")), actions)  # noqa: E731

@@ -23,7 +23,7 @@ from skelrepro.models.rrnn import RRNN
 from skelrepro.training import snapshots
 from skelrepro.training.checkpoints import resume_iteration
 from skelrepro.training.loop import TrainRequest, train
-from skelrepro.training.runs import (RunConfig, TrainConfig, Upstream, load_for_run, run_seed,
+from skelrepro.training.runs import (RunConfig, Upstream, load_for_run, run_seed,
                                      snapshot_path)
 from skelrepro.training.sampler import TrainSampler
 from skelrepro.training.scheduler import train_runs
@@ -94,8 +94,11 @@ def test_family_enters_the_key_and_variants_are_checked():
         RunConfig("h36m", "walking", 10, family="crnn").model
     with pytest.raises(ValueError, match="unknown model family"):
         RunConfig("h36m", "walking", 10, family="nosuch").model
-    with pytest.raises(ValueError, match="sets only batch_size"):  # SkelNet's SGD would be ignored
-        train([dataclasses.replace(CRNN_RUN, train=TrainConfig(lr=0.5))], TrainRequest(".", "d", 1))
+    with pytest.raises(ValueError, match="its config has no field 'momentum'"):  # not silently ignored
+        train([dataclasses.replace(CRNN_RUN, changes=(("momentum", 0.9),))], TrainRequest(".", "d", 1))
+    # a change to a field its config has is this run's own: a model and a key of its own
+    faster = dataclasses.replace(CRNN_RUN, changes=(("lr", 1e-4),))
+    assert faster.model.lr == 1e-4 and faster.key("d") != CRNN_RUN.key("d")
 
 
 def _merging_run(iteration: int, variant: str = "merging", t_out: int = 10) -> RunConfig:

@@ -75,7 +75,7 @@ def test_cmu_gap_runs_hold_validation_out_and_change_one_thing_each():
     # the second round: every supported change at once, pooled and per action (pooled stats)
     (together,) = gap[COMBINED]
     assert together == dataclasses.replace(reference, **CMU_GAP_COMBINED)
-    assert together.variant == "no_final_act" and together.train.lr == 0.02 and together.train.l2 == 0.0001
+    assert together.variant == "no_final_act" and dict(together.changes) == {"lr": 0.02, "l2": 0.0001}
     # ... the first-round changes it names (the verdicts' check reads those labels)
     assert set(COMBINED_CHANGES) <= set(CMU_GAP) and CMU_GAP_PER_ACTION[COMBINED_PER_ACTION_STATS] == "pooled"
     assert [(r.action, r.stats, r.variant, r.train) for r in gap[COMBINED_PER_ACTION]] == [

@@ -20,18 +20,18 @@ from skelrepro.models.skelnet import VARIANTS, ClippedSGD, StackedSkelNet
 from skelrepro.models.skelnet_backprop import loss_and_grad
 from skelrepro.reporting import export, names
 from skelrepro.training.checkpoints import run_lock
-from skelrepro.training.runs import RunConfig, TrainConfig, snapshot_path
+from skelrepro.training.runs import RunConfig, snapshot_path
 from skelrepro.training.scheduler import plan_groups, resume_iteration, train_runs
 from skelrepro.training.loop import TrainRequest, train
 
 
 def make(variant, dataset="h36m", k=1, seed=0):
     gens = [torch.Generator().manual_seed(seed + i) for i in range(k)]
-    return StackedSkelNet(VARIANTS[variant], dataset, k, gens, TrainConfig())
+    return StackedSkelNet(VARIANTS[variant], dataset, k, gens)
 
 
-def sgd(train=TrainConfig()):
-    return ClippedSGD(train.lr, train.clip, train.l2)
+def sgd(config=VARIANTS["skelnet"]):
+    return ClippedSGD(config.lr, config.clip, config.l2)
 
 
 @pytest.mark.parametrize("variant,dataset,params", [
@@ -75,9 +75,9 @@ def test_fast_step_equals_autograd_step():
     obs = torch.randn(2, 16, 50, 54, dtype=torch.float64)
     target = torch.randn(2, 16, 5, 54, dtype=torch.float64)
     dropout = a.draw_dropout(5, 16)
-    a.autograd_step(obs, target, sgd(TrainConfig()), dropout)
-    loss_and_grad(b, obs, target, TrainConfig().l2, dropout)
-    sgd(TrainConfig()).step(b)
+    a.autograd_step(obs, target, sgd(), dropout)
+    loss_and_grad(b, obs, target, VARIANTS["skelnet"].l2, dropout)
+    sgd().step(b)
     for (name, p), q in zip(a.named_parameters(), b.parameters()):
         assert torch.allclose(p, q, rtol=0, atol=1e-14), name
 
@@ -99,9 +99,9 @@ def test_residual_and_branch_structure():
         model.ws.zero_(); model.bs.zero_()
         assert torch.equal(model.rollout(x, 3)[0, :, 0], x[0, :, -1])  # zero update -> copy (+ x)
     model = make("skelnet")
-    tc = TrainConfig(lr=0.5)
+    fast = dataclasses.replace(VARIANTS["skelnet"], lr=0.5)
     for _ in range(3):
-        model.sgd_step(torch.randn(1, 16, 50, 54), torch.randn(1, 16, 5, 54), sgd(tc))
+        model.sgd_step(torch.randn(1, 16, 50, 54), torch.randn(1, 16, 5, 54), sgd(fast))
     assert torch.all(model.w1[0][model.mask1 == 0] == 0)  # branches never see other parts' dims
 
 
@@ -109,7 +109,7 @@ def test_per_model_gradient_clip():
     model = make("skelnet", k=2)
     before = [p.detach().clone() for p in model.parameters()]
     target = torch.randn(2, 16, 5, 54) * torch.tensor([100.0, 0.01])[:, None, None, None]
-    model.sgd_step(torch.zeros(2, 16, 50, 54), target, sgd(TrainConfig(lr=1.0, clip=5.0, l2=0.0)))
+    model.sgd_step(torch.zeros(2, 16, 50, 54), target, sgd(dataclasses.replace(VARIANTS["skelnet"], lr=1.0, clip=5.0, l2=0.0)))
     step = [float(sum(((p.detach() - b).reshape(2, -1)[k] ** 2).sum()
                       for p, b in zip(model.parameters(), before)) ** 0.5) for k in range(2)]
     assert step[0] == pytest.approx(5.0, rel=1e-4)  # the big gradient is clipped to norm 5
@@ -179,9 +179,9 @@ def test_sgd_step_learns_each_models_own_target():
     seed = torch.randn(2, 16, 50, 54) * 0.3
     velocity = torch.tensor([0.05, -0.05])[:, None, None, None, None]
     target = seed[:, :, -1:, :] + velocity[:, 0] * torch.arange(1, 6)[None, None, :, None]
-    first = model.sgd_step(seed, target, sgd(TrainConfig()))[1]
+    first = model.sgd_step(seed, target, sgd())[1]
     for _ in range(300):
-        last = model.sgd_step(seed, target, sgd(TrainConfig()))[1]
+        last = model.sgd_step(seed, target, sgd())[1]
     assert torch.all(last < 0.7 * first), (first, last)
 
 
@@ -196,7 +196,7 @@ def test_run_key_covers_the_configuration():
     base = RunConfig("h36m", "walking", 25)
     variants = [dataclasses.replace(base, seed=1), dataclasses.replace(base, t_out=10),
                 dataclasses.replace(base, variant="no_branches"),
-                dataclasses.replace(base, noise_std=0.1), dataclasses.replace(base, train=TrainConfig(lr=0.02))]
+                dataclasses.replace(base, noise_std=0.1), dataclasses.replace(base, changes=(("lr", 0.02),))]
     keys = {base.key("d")} | {v.key("d") for v in variants}
     assert len(keys) == 6 and base.key("d") != base.key("other-data")
 

@@ -27,7 +27,6 @@ from skelrepro.models.nearest import grid_means
 from skelrepro.reporting.export import column_cut_table
 from skelrepro.reporting.names import NEAREST, ZERO_VELOCITY
 from skelrepro.reporting.paper import lookup
-from skelrepro.training.runs import TrainConfig
 
 METRIC = "MoF25"
 ZV = ZERO_VELOCITY
@@ -78,8 +77,8 @@ def split_table(ctx: Context) -> pd.DataFrame:
 def _changes(fields: dict) -> str:
     parts = []
     for name, value in fields.items():
-        if isinstance(value, TrainConfig):  # only what differs from the official optimisation
-            parts += [f"{k} = {v}" for k, v in value.changes().items()]
+        if name == "changes":  # (field, value) pairs of the model's config
+            parts += [f"{k} = {v}" for k, v in value]
         else:
             parts.append(f"{name} = {value}")
     return ", ".join(parts) or "none (the headline regime)"

@@ -15,7 +15,7 @@ from typing import Callable
 
 from skelrepro.experiments.profiles import Curve, Profile
 from skelrepro.models.registry import FAMILIES, get_family
-from skelrepro.training.runs import POOLED, RunConfig, TrainConfig, Upstream
+from skelrepro.training.runs import POOLED, RunConfig, Upstream
 
 LONG, SHORT = 25, 10
 
@@ -54,9 +54,9 @@ CMU_GAP = {
     "headline regime": {},
     "speed augmentation (rows at rates 1, 2, 3)": {"train_rates": (1, 2, 3)},
     "no act./dropout after the shared layer": {"variant": "no_final_act"},
-    "L2 weight 0.0001": {"train": TrainConfig(l2=0.0001)},
-    "learning rate 0.005": {"train": TrainConfig(lr=0.005)},
-    "learning rate 0.02": {"train": TrainConfig(lr=0.02)},
+    "L2 weight 0.0001": {"changes": (("l2", 0.0001),)},
+    "learning rate 0.005": {"changes": (("lr", 0.005),)},
+    "learning rate 0.02": {"changes": (("lr", 0.02),)},
 }
 # ... and one model per action instead of the pooled one, with either statistics
 CMU_GAP_PER_ACTION = {"per action": "per_action", "per action, pooled statistics": "pooled"}
@@ -71,9 +71,8 @@ COMBINED_PER_ACTION_STATS = "per action, pooled statistics"
 
 def _together(changes: tuple[str, ...]) -> dict:
     """One RunConfig change that makes every CMU_GAP change of ``changes`` at once."""
-    fields = {k: v for c in changes for k, v in CMU_GAP[c].items() if k != "train"}
-    train = {k: v for c in changes for k, v in CMU_GAP[c].get("train", TrainConfig()).changes().items()}
-    return {**fields, "train": TrainConfig(**train)}
+    fields = {k: v for c in changes for k, v in CMU_GAP[c].items() if k != "changes"}
+    return {**fields, "changes": tuple(pair for c in changes for pair in CMU_GAP[c].get("changes", ()))}
 
 
 CMU_GAP_COMBINED = _together(COMBINED_CHANGES)

@@ -96,7 +96,7 @@ def _exports(run: RunConfig, first_seed: int) -> bool:
     Tables 1 and 2 export them, notebooks 04 and 08 animate them."""
     family = get_family(run.family)
     clean = (not run.noise_std and not run.holdout and run.train_rates == (STANDARD_RATE,)
-             and not run.train.changes())
+             and not run.changes)
     return (family.exports and clean and run.variant == next(iter(family.variants))
             and run.seed == first_seed)
 

@@ -43,6 +43,9 @@ class ModelConfig:
     # fields a family's config gained after its runs were keyed: they enter a key only when
     # they differ from their default, so every existing run keeps its key
     KEYED_WHEN_SET: ClassVar[tuple[str, ...]] = ()
+    # fields a run's key holds under "train" rather than "model", where they were keyed
+    # before they moved into the config (training/runs.py: KEYED_TRAIN)
+    KEYED_UNDER_TRAIN: ClassVar[tuple[str, ...]] = ()
 
 
 @dataclass(frozen=True)
@@ -68,7 +71,6 @@ class Build:
     t_out: int
     generators: tuple[torch.Generator, ...] = ()  # the initial weights' streams, one per model
     upstream: tuple = ()  # the frozen forecasts a merging model reads (empty for the others)
-    train: Any = None  # the run's TrainConfig (SkelNet's optimisation; the others read none)
 
     @property
     def generator(self) -> torch.Generator | None:
@@ -140,9 +142,6 @@ class Family:
     baseline: bool = False
     fixed_horizon: int | None = None
     stacks: bool = False  # its model trains K runs of one shape as one stack
-    # its optimisation is the run's (RunConfig.train: lr, clip, l2, as SkelNet's official
-    # flags); the other families own theirs, in their model config
-    reads_train: bool = False
     streams: Mapping[str, int] = field(default_factory=lambda: dict(STREAMS))
     # dropout's stream from its seed (and the device): get_state() / set_state() as torch's
     dropout_stream: Callable[[int, str], Any] = torch_stream
@@ -158,11 +157,10 @@ class Family:
             raise ValueError(f"unknown {self.name} variant {variant!r}; known: "
                              f"{', '.join(self.variants)}") from None
 
-    def model(self, variant: str, dataset: str, t_out: int = 10, seed: int = 0,
-              train: Any = None) -> nn.Module:
+    def model(self, variant: str, dataset: str, t_out: int = 10, seed: int = 0) -> nn.Module:
         """An untrained model of ``variant`` (upstream models, if it reads any, not loaded)."""
         return self.build(Build(self.config(variant), dataset, t_out,
-                                (torch.Generator().manual_seed(seed),), (), train))
+                                (torch.Generator().manual_seed(seed),), ()))
 
     def parameter_count(self, variant: str, dataset: str, t_out: int = 10) -> int:
         """Trainable parameters of one model of ``variant`` on ``dataset`` (built once)."""

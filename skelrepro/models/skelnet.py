@@ -36,7 +36,7 @@ INIT_SCALE = 0.04  # every weight and bias ~ U(-0.04, 0.04), as the official cod
 @dataclass(frozen=True)
 class SkelNetConfig(ModelConfig):
     """One SkelNet variant. Defaults = what the official code ran (docs/protocol.md#skelnet,
-    docs/deviations.md). Its optimisation is the run's (``RunConfig.train``)."""
+    docs/deviations.md), its optimisation included."""
 
     partition: str = "five"  # a name in parts.py: five / ud / lr / whole (no branches)
     branch_dims: tuple[int, int, int] = (128, 256, 128)  # paper text: (64, 128, 64)
@@ -46,7 +46,11 @@ class SkelNetConfig(ModelConfig):
     residual: bool = True
     long_prior: int = 0  # S > 0 adds the long-prior branch over the last S frames
     prior_dims: tuple[int, int, int] = (1024, 512, 256)
+    lr: float = 0.01  # plain SGD, constant
+    clip: float = 5.0  # global gradient-norm clip (per model)
+    l2: float = 0.001  # explicit 0.001 * sum(0.5 * ||v||^2) over all weights and biases
     KEYED_WHEN_SET = ("observed",)
+    KEYED_UNDER_TRAIN = ("lr", "clip", "l2")
 
 
 # The named configurations of the paper's ablations (Table 3) and of docs/deviations.md.
@@ -82,14 +86,13 @@ class StackedSkelNet(nn.Module):
     """K SkelNets of one configuration; inputs and outputs carry a leading K axis."""
 
     def __init__(self, config: SkelNetConfig, dataset: str, k: int,
-                 generators: list[torch.Generator], train=None):
+                 generators: list[torch.Generator]):
         """``generators``: one per model; model i's initial weights and dropout masks come
-        from generator i only, so a run does not depend on which others it is stacked with.
-        ``train``: the runs' optimisation (lr, clip, l2: ``RunConfig.train``)."""
+        from generator i only, so a run does not depend on which others it is stacked with."""
         super().__init__()
         if len(generators) != k:
             raise ValueError(f"need one generator per model ({k}), got {len(generators)}")
-        self.generators, self.train_config = generators, train
+        self.generators = generators
         self.dropout_rngs = [MaskStream(gen.initial_seed()) for gen in generators]
         self.terms: dict[str, torch.Tensor] = {}
         self.config = config
@@ -253,12 +256,10 @@ class StackedSkelNet(nn.Module):
         return self.rollout(observed[None], t_out)[0]
 
     def configure_optimizer(self) -> tuple["ClippedSGD", "ConstantRate"]:
-        """SkelNet's optimisation is the run's (``RunConfig.train``: lr, clip, l2), at a
-        constant rate."""
-        if self.train_config is None:
-            raise ValueError("this SkelNet was built without its runs' optimisation (train=)")
-        t = self.train_config
-        return ClippedSGD(t.lr, t.clip, t.l2), ConstantRate()
+        """Plain SGD with a per-model clip and an explicit L2 term, at a constant rate (its
+        config's lr, clip and l2)."""
+        c = self.config
+        return ClippedSGD(c.lr, c.clip, c.l2), ConstantRate()
 
     def train_step(self, draw, t_out: int, optimizer: "ClippedSGD",
                    dropout: list["MaskStream"] | None = None) -> torch.Tensor:
@@ -292,8 +293,7 @@ class StackedSkelNet(nn.Module):
 
     def member(self, index: int = 0) -> "StackedSkelNet":
         """A K = 1 copy holding model ``index`` (what its snapshot holds)."""
-        one = StackedSkelNet(self.config, self.dataset, 1, [torch.Generator().manual_seed(0)],
-                             self.train_config)
+        one = StackedSkelNet(self.config, self.dataset, 1, [torch.Generator().manual_seed(0)])
         one.generators, one.dropout_rngs = [self.generators[index]], [self.dropout_rngs[index]]
         one.load_state_dict(self.member_state(index))
         return one.to(self.w1.device)
@@ -351,10 +351,10 @@ def _per_model(p: torch.Tensor, k: int) -> torch.Tensor:
 
 def _build(b: Build) -> StackedSkelNet:
     generators = list(b.generators) or [torch.Generator().manual_seed(0)]
-    return StackedSkelNet(b.config, b.dataset, len(generators), generators, b.train)
+    return StackedSkelNet(b.config, b.dataset, len(generators), generators)
 
 
 # Its dropout masks come from the initial weights' stream (2), its input noise from stream 1
 FAMILY = Family("skelnet", "SkelNet", VARIANTS, build=_build, official_iterations=ITERATIONS,
-                exports=True, part_variants=("skelnet", "no_branches"), stacks=True, reads_train=True,
+                exports=True, part_variants=("skelnet", "no_branches"), stacks=True,
                 streams={"sampler": 0, "noise": 1, "weights": 2, "dropout": 2}, dropout_stream=MaskStream)

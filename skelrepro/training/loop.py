@@ -134,9 +134,6 @@ def _check(runs: list[RunConfig], family) -> None:
     shape = (first.family, first.dataset, first.model, first.t_out, first.train)
     if any((r.family, r.dataset, r.model, r.t_out, r.train) != shape for r in runs):
         raise ValueError("runs stacked in one group must share family, dataset, model, horizon and training")
-    if not family.reads_train and set(first.train.changes()) - {"batch_size"}:
-        raise ValueError(f"{first.label()}: a {first.family} run's optimisation is its model config's "
-                         f"(models/{first.family}.py); RunConfig.train sets only batch_size here")
     if first.noise_std and first.upstream:
         raise ValueError(f"{first.label()}: a model that merges others reads frozen predictions; "
                          "input noise belongs to its upstream runs")

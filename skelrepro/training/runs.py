@@ -13,7 +13,7 @@ import hashlib
 import json
 import os
 import zlib
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 from skelrepro.data.dataset import STANDARD_RATE, MotionData, load
@@ -25,22 +25,20 @@ POOLED = "all"  # action name of a model trained on every action of the dataset
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """SkelNet's optimisation, as the official code runs it (docs/protocol.md#skelnet). Other families
-    own their optimizer (their model config) and read only ``batch_size`` here."""
+    """What the loop reads of a run besides its model: the batch size. Every family's
+    optimisation is its model config's (models/<family>.py)."""
 
     batch_size: int = 16
-    lr: float = 0.01  # plain SGD, constant
-    clip: float = 5.0  # global gradient-norm clip (per model)
-    l2: float = 0.001  # explicit 0.001 * sum(0.5 * ||v||^2) over all weights and biases
-
-    def changes(self) -> dict:
-        """The fields that differ from the official optimisation."""
-        return {k: v for k, v in asdict(self).items() if v != getattr(TrainConfig(), k)}
 
 
 # Fields added after the cache was filled enter a run's key only when they differ from
 # their default, so every existing run keeps its key (and its checkpoints).
 KEYED_WHEN_SET = ("holdout", "train_rates", "family", "upstream")
+# The key's "train" entry as every run's key has held it since the cache was first filled,
+# whatever the family: SkelNet's optimisation, when it was the training layer's. It is the
+# keys' format, not a setting: a config whose optimisation is keyed there (SkelNetConfig's
+# KEYED_UNDER_TRAIN) writes its own values over it.
+KEYED_TRAIN = {"lr": 0.01, "clip": 5.0, "l2": 0.001}
 
 
 def _field_default(cls, name: str):
@@ -60,6 +58,9 @@ class RunConfig:
     seed: int = 0
     train: TrainConfig = field(default_factory=TrainConfig)
     family: str = "skelnet"  # a name in models.registry.FAMILIES
+    # this run's changes to its variant's configuration, (field, value) pairs of the
+    # family's config (the CMU study's learning rates and L2 weight); keyed through it
+    changes: tuple[tuple[str, object], ...] = ()
     # the frozen models this run reads (the Merging network: SkelNet's and the C-RNN's
     # snapshots); their configurations and iterations enter this run's key
     upstream: tuple["Upstream", ...] = ()
@@ -67,20 +68,34 @@ class RunConfig:
     def __post_init__(self) -> None:
         # one spelling per set of rates, so equal runs share a key (and a hashable field)
         object.__setattr__(self, "train_rates", tuple(sorted(set(self.train_rates))))
+        object.__setattr__(self, "changes", tuple(sorted(dict(self.changes).items())))
 
     @property
     def model(self):
-        """The model configuration: the family's named variant (models/<family>.py)."""
-        return get_family(self.family).config(self.variant)
+        """The model configuration: the family's named variant (models/<family>.py), with
+        this run's ``changes``."""
+        config = get_family(self.family).config(self.variant)
+        if not self.changes:
+            return config
+        unknown = [name for name, _ in self.changes if name not in {f.name for f in fields(config)}]
+        if unknown:
+            raise ValueError(f"{self.family} variant {self.variant!r}: its config has no field "
+                             f"{', '.join(map(repr, unknown))} (models/{self.family}.py)")
+        return replace(config, **dict(self.changes))
 
     def describe(self) -> dict:
         model = asdict(self.model)
         for name in type(self.model).KEYED_WHEN_SET:  # the same rule for a model config's fields
             if model[name] == _field_default(type(self.model), name):
                 del model[name]
+        train = {**asdict(self.train), **KEYED_TRAIN}
+        for name in type(self.model).KEYED_UNDER_TRAIN:
+            train[name] = model.pop(name)
         # the run's own family's version (models/family.py): a change to one trainer
         # moves only that family's keys; an upstream run carries its own
-        out = {**asdict(self), "model": model, "code_version": get_family(self.family).code_version}
+        out = {**asdict(self), "model": model, "train": train,
+               "code_version": get_family(self.family).code_version}
+        del out["changes"]  # keyed through the model (and "train") they change
         defaults = {f.name: f.default for f in fields(RunConfig) if f.name in KEYED_WHEN_SET}
         for name, default in defaults.items():
             if out[name] == default:
@@ -98,7 +113,8 @@ class RunConfig:
         noise = f" noise {self.noise_std}" if self.noise_std else ""
         holdout = " (validation held out)" if self.holdout else ""
         rates = f" rates {self.train_rates}" if self.train_rates != (STANDARD_RATE,) else ""
-        train = "".join(f" {k} {v}" for k, v in self.train.changes().items())
+        changed = dict(self.changes)
+        train = "".join(f" {f.name} {changed[f.name]}" for f in fields(self.model) if f.name in changed)
         stats = " pooled stats" if self.stats == "pooled" and self.action != POOLED else ""
         on = (" on " + " + ".join(f"{u.run.variant}@{u.iteration}" for u in self.upstream)
               if self.upstream else "")

@@ -24,7 +24,7 @@ def build(run: RunConfig, data_id: str = "", *, generators: list[torch.Generator
     upstream = tuple(forecast(load_snapshot(u.run, data_id, u.iteration, device, cache))
                      for u in run.upstream)
     return get_family(run.family).build(Build(run.model, run.dataset, run.t_out, tuple(generators),
-                                              upstream, run.train))
+                                              upstream))
 
 
 def _check_upstream(run: RunConfig) -> None:
