@@ -22,7 +22,6 @@ from skelrepro.training.checkpoints import resume_iteration
 from skelrepro.training.runs import RunConfig, snapshot_path
 
 SPEEDS = Path(__file__).with_name("speeds.json")
-REFERENCE_VARIANT = {"skelnet": ("skelnet", "h36m")}  # what a family's speed was measured on
 
 
 @dataclass(frozen=True)
@@ -38,9 +37,9 @@ class Speeds:
                              "measure it: python benchmarks/train_speed.py --save")
         by_t = self.ms[run.family]
         ms = by_t[min(by_t, key=lambda t: abs(int(t) - run.t_out))]
-        if run.family in REFERENCE_VARIANT:
-            variant, dataset = REFERENCE_VARIANT[run.family]
-            family = get_family(run.family)
+        family = get_family(run.family)
+        if family.speed_reference:  # measured on one variant: the others scale by size
+            variant, dataset = family.speed_reference
             ms *= family.parameter_count(run.variant, run.dataset) / family.parameter_count(variant, dataset)
         return ms
 

@@ -33,9 +33,6 @@ from skelrepro.training.scheduler import plan_groups, train_runs
 # then the rest in the notebooks' order.
 FILL_ORDER = ("crnn_curve", "skeltnet", "rrnn_curve", "baselines", "css_curve", "skelnet",
               "table3", "table3_budget", "table4", "table4_variance", "cmu_gap", "table4_baselines")
-# Families filled last: a faster trainer for them is due (a change of numerics retrains
-# only that family, so its records wait for it)
-DEFERRED = ("css",)
 SLOWDOWN = 1.3  # measured speeds.json times against this kind of machine (no AMX, shared cores)
 RECORD_LOCK = "record.lock"  # held while a run is trained and evaluated for its record
 EVAL_MARGIN_S = 120  # what a unit's records take to evaluate, at most, on the cpu profile
@@ -70,9 +67,10 @@ class FillReport:
 
 
 def tier(c: Contents) -> tuple[bool, int]:
-    """A run's place in the fill: deferred families last, then its first job in FILL_ORDER."""
+    """A run's place in the fill: the families filled last (``Family.fill_last``) after the
+    others, then its first job in FILL_ORDER."""
     rank = {t: i for i, t in enumerate(FILL_ORDER)}
-    return c.run.family in DEFERRED, min(rank.get(t, len(rank)) for t in c.tables)
+    return get_family(c.run.family).fill_last, min(rank.get(t, len(rank)) for t in c.tables)
 
 
 def ordered(contents: dict[RunConfig, Contents]) -> list[Contents]:

@@ -296,5 +296,5 @@ FAMILY = Family("css", "CSS", VARIANTS,
                 build=lambda b: CSS(b.config, dims(b.dataset), get_spec(b.dataset).actions,
                                     PADDING[b.dataset], b.generator),
                 official_iterations=ITERATIONS, code_version=3, exports=True, baseline=True,
-                fixed_horizon=25,
+                fixed_horizon=25, fill_last=True,
                 curve=CurveRun("08", "h36m", "all", 25, stats="pooled"))  # as it is reported

@@ -142,6 +142,12 @@ class Family:
     baseline: bool = False
     fixed_horizon: int | None = None
     stacks: bool = False  # its model trains K runs of one shape as one stack
+    # the (variant, dataset) its measured speed (speeds.json) is for, when its variants
+    # differ enough in size that the others' cost scales with their parameter count
+    speed_reference: tuple[str, str] | None = None
+    # filled after every other family's runs: a faster trainer for it awaits a decision,
+    # and a change of numerics would retrain its runs alone (experiments/fill.py)
+    fill_last: bool = False
     streams: Mapping[str, int] = field(default_factory=lambda: dict(STREAMS))
     # dropout's stream from its seed (and the device): get_state() / set_state() as torch's
     dropout_stream: Callable[[int, str], Any] = torch_stream
@@ -187,9 +193,12 @@ class Family:
         for variant, config in self.variants.items():
             if not (is_dataclass(config) and isinstance(config, ModelConfig)):
                 raise ValueError(f"{where}: variant {variant!r} is not a ModelConfig dataclass")
-            unknown = set(type(config).KEYED_WHEN_SET) - {f.name for f in fields(config)}
-            if unknown:
-                raise ValueError(f"{where}: KEYED_WHEN_SET names no field: {', '.join(sorted(unknown))}")
+            for rule in ("KEYED_WHEN_SET", "KEYED_UNDER_TRAIN"):
+                unknown = set(getattr(type(config), rule)) - {f.name for f in fields(config)}
+                if unknown:
+                    raise ValueError(f"{where}: {rule} names no field: {', '.join(sorted(unknown))}")
+        if self.speed_reference and self.speed_reference[0] not in self.variants:
+            raise ValueError(f"{where}: its speed_reference names no variant: {self.speed_reference[0]!r}")
         model = self.model(next(iter(self.variants)), "h36m")
         for method in ("predict", "configure_optimizer", "train_step", "member", "load_member"):
             if not callable(getattr(model, method, None)):
