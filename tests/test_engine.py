@@ -99,6 +99,8 @@ def test_family_enters_the_key_and_variants_are_checked():
     # a change to a field its config has is this run's own: a model and a key of its own
     faster = dataclasses.replace(CRNN_RUN, changes=(("lr", 1e-4),))
     assert faster.model.lr == 1e-4 and faster.key("d") != CRNN_RUN.key("d")
+    both = dataclasses.replace(CRNN_RUN, changes=(("lr", 1e-4), ("l2", 0.0)))
+    assert both == dataclasses.replace(CRNN_RUN, changes=(("l2", 0.0), ("lr", 1e-4)))  # one spelling
 
 
 def _merging_run(iteration: int, variant: str = "merging", t_out: int = 10) -> RunConfig:
