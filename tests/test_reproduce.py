@@ -35,15 +35,16 @@ def test_runner_writes_tables_with_provenance(tmp_path, synthetic_root):
 @pytest.mark.slow
 def test_notebooks_run_from_the_store_alone(tmp_path, synthetic_root):
     """01 with the data writes its tables and the store's reference files; 01 and 06 then run
-    without it: the cells that read raw windows say so and are skipped, the zero-velocity
-    table is the same, and 06 builds the ledger."""
+    without it: the cells that read the files run on the synthetic data instead and say so,
+    the zero-velocity table is the same, and 06 builds the ledger."""
     out = tmp_path / "results"
     run("smoke", str(synthetic_root), out, notebooks=["01"])
     with_data = (out / "tables/zero_velocity.csv").read_text()
     assert main(["--profile", "smoke", "--no-data", "--out", str(out), "--notebooks", "01", "06"]) == 0
     text = (out / "executed/01_data.ipynb").read_text()
-    assert "skipped without the data: the folder check reads the raw windows" in text
-    assert "skipped without the data: the worked example reads the raw windows" in text
+    assert "without the data: the folder check runs on the synthetic data instead" in text
+    assert "without the data: loading one action runs on the synthetic data instead" in text
+    assert "skipped without the data" not in text  # 01 reads no model's predictions
     assert (out / "tables/zero_velocity.csv").read_text() == with_data
     assert (out / "tables/claims.csv").is_file() and (out / "executed/06_summary.ipynb").is_file()
 

@@ -66,11 +66,22 @@ class Context:
             write_card(store_for(self).folder, self.card)
 
     def needs_data(self, what: str) -> bool:
-        """Whether the raw data is at hand for ``what`` (a cell's purpose); if not, say so
-        in one line: the cell is skipped."""
+        """Whether the raw data is at hand for ``what`` (a cell's purpose: one that reads a
+        model's predictions on the real windows); if not, say so in one line: the cell is
+        skipped."""
         if self.root is None:
             print(f"skipped without the data: {what} reads the raw windows (run with --data)")
         return self.root is not None
+
+    def raw_root(self, what: str) -> Path:
+        """The data folder for ``what`` (a cell that reads the files themselves, no trained
+        model): without one, the synthetic data instead (the datasets' layout, shapes and
+        skeletons, made-up motion), said in one line."""
+        if self.root is not None:
+            return self.root
+        print(f"without the data: {what} runs on the synthetic data instead (the same layout, "
+              "shapes and skeletons, made-up motion; run with --data for the real files)")
+        return write_synthetic(synthetic_root_in(cache_root()))
 
     def has(self, dataset: str, action: str | None = None) -> bool:
         acts = self.avail.get(dataset, [])
