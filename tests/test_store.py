@@ -22,7 +22,7 @@ from skelrepro.experiments.fill import fill
 from skelrepro.experiments.plan import CURVE_RUNS, LONG, SHORT, headline_run, skeltnet_runs
 from skelrepro.experiments.profiles import get_profile
 from skelrepro.experiments.evaldata import evaluate_runs
-from skelrepro.experiments.records import contents_for, store_for
+from skelrepro.experiments.records import contents_for, plan_contents, store_for
 from skelrepro.experiments.results import Results
 from skelrepro.models.registry import FAMILIES
 from skelrepro.store.record import Record, Store, StoreError, read_record, write_record
@@ -401,3 +401,28 @@ def test_committed_headline_records_give_the_committed_table_1b_seed_rows():
                 compared += 1
     if not compared:
         pytest.skip("no committed record of Table 1(b)'s first seed yet")
+
+
+@pytest.mark.slow
+@pytest.mark.realdata
+def test_every_committed_prediction_rescores_from_the_raw_data_to_its_record_errors(real_root):
+    """Independent re-scoring of the committed store: each kept srnn8 prediction, against
+    the raw files' windows (found again from the data, not from the record), gives the
+    errors its record holds, to float16's storage."""
+    ctx = context("cpu", str(real_root))
+    runs = {r.key(ctx.data_id): r for r in plan_contents(ctx)}
+    checked = 0
+    for path in sorted((REPO_STORE / "cpu").glob("*.npz")):
+        rec = read_record(path, path.stem)
+        for entry in rec.find(kind="prediction"):
+            run = runs[path.stem]
+            data = run_eval_data(run, real_root, entry["action"])
+            windows = windows_for(data, entry["action"], "srnn8", entry["t_out"])
+            raw = data.unnormalize(data.normalize(window_frames(data, windows)))
+            errs = euler_errors(rec.arrays[entry["array"]].astype(np.float64), raw[:, SOURCE_LEN:],
+                                get_spec(run.dataset).euler, observed=raw[:, :SOURCE_LEN])
+            stored = rec.errors(entry["iteration"], "srnn8", entry["action"], entry["t_out"])
+            np.testing.assert_allclose(errs, stored, rtol=2 ** -10, atol=1e-4, err_msg=f"{path.name} {entry['action']}")
+            checked += 1
+    if not checked:
+        pytest.skip("no committed record keeps a prediction yet")
