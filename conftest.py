@@ -28,11 +28,17 @@ def pytest_sessionfinish(session, exitstatus):
 
 def pytest_collection_modifyitems(config, items):
     """Every notebook cell nbval collects is of the ``notebook`` tier, and all of them run on
-    one worker, in order (06 reads every other notebook's tables); every test that reads the
-    real data (the ``real_root`` fixture) is of the ``realdata`` tier."""
+    one worker, in order (06 reads every other notebook's tables); a test marked
+    ``after_notebooks`` joins them there, after the last; every test that reads the real
+    data (the ``real_root`` fixture) is of the ``realdata`` tier."""
+    after = [item for item in items if item.get_closest_marker("after_notebooks")]
     for item in items:
         if "real_root" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.realdata)
+        if item.path.suffix == ".ipynb" or item in after:
+            item.add_marker(pytest.mark.xdist_group("notebooks"))
         if item.path.suffix == ".ipynb":
             item.add_marker(pytest.mark.notebook)
-            item.add_marker(pytest.mark.xdist_group("notebooks"))
+    for item in after:
+        items.remove(item)
+    items.extend(after)
