@@ -133,8 +133,8 @@ def _expected_1_2(ctx, dataset="h36m", action="walking", frame=9):
 
 def _judge_1_2(answer, want):
     if not close(answer["error"], want["error"]):
-        return ("the untouched error is off: score window 0's frame with index `frame` (10 with "
-                "index 9) of zero-velocity's prediction on `srnn8`, before you turn anything.")
+        return ("the untouched error is off: score frame index 9 (the 10th) of window 0 of "
+                "zero-velocity's `srnn8` prediction, before you turn anything.")
     if not float(answer["scored"]) > float(answer["error"]) + 1e-9:
         return ("turning your 'scored' joint did not change the error, so the metric does not score "
                 "it: pick a joint whose Euler angles move in the ground truth window.")
