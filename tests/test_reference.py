@@ -118,3 +118,14 @@ def test_zero_velocity_s_forecast_is_made_again_where_the_data_is_at_hand(out):
                        ev.observed[:, -1][:, ev.data.used])
     assert context("smoke", False, out_dir=str(out), jobs=1).reference.zero_velocity(
         "h36m", "eating", "srnn8", 10).pred is None
+
+
+def test_without_the_data_reading_the_raw_files_is_refused_by_name(tmp_path, synthetic_root):
+    from skelrepro.data.io import DataError
+    from skelrepro.experiments.evaldata import eval_data
+    context("smoke", None, out_dir=str(tmp_path), jobs=1).keep_card()
+    bare = context("smoke", False, out_dir=str(tmp_path), jobs=1)
+    with pytest.raises(DataError, match=r"h36m/walking: no data folder .* --data, or .*ctx.raw_root"):
+        eval_data("h36m", bare.root, "walking")
+    assert eval_data("h36m", bare.raw_root("a test"), "walking").dim == 54  # the synthetic files instead
+

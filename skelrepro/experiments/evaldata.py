@@ -46,6 +46,10 @@ def eval_data(dataset: str, root: str | Path, action: str, pooled: bool | None =
     H3.6M per-action statistics (the official code), CMU pooled statistics (Li et al.).
     ``holdout``: statistics without the validation sequences, which are loaded too.
     Cached per process."""
+    if root is None:  # a context made without the data (ctx.root): it reads the store alone
+        raise DataError(f"{dataset}/{action}: no data folder to read the raw files from (this context "
+                        "reads the results store alone); run with --data, or read the synthetic "
+                        "files with ctx.raw_root(...)")
     return _eval_data(dataset, str(root), action, dataset == "cmu" if pooled is None else pooled,
                       holdout)
 
