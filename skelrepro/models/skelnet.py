@@ -356,5 +356,6 @@ def _build(b: Build) -> StackedSkelNet:
 
 # Its dropout masks come from the initial weights' stream (2), its input noise from stream 1
 FAMILY = Family("skelnet", "SkelNet", VARIANTS, build=_build, official_iterations=ITERATIONS,
-                exports=True, part_variants=("skelnet", "no_branches"), stacks=True, speed_reference=("skelnet", "h36m"),
+                exports=True, part_variants=("skelnet", "no_branches"), stacks=True,
+                speed_reference=("skelnet", "h36m"),
                 streams={"sampler": 0, "noise": 1, "weights": 2, "dropout": 2}, dropout_stream=MaskStream)
